@@ -7,7 +7,7 @@ DEMO_OUT ?= demo_out
 export MUJOCO_GL ?= osmesa
 export PYOPENGL_PLATFORM ?= osmesa
 
-.PHONY: demo test test-fast bench models sysdeps clean
+.PHONY: demo test test-fast bench models sysdeps peers clean
 
 # Debian's OSMesa lets MuJoCo render on a CPU-only machine (used by the camera sensors).
 sysdeps:
@@ -37,6 +37,15 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_read.py
 	$(BIN)/python benchmarks/bench_people.py
 	$(BIN)/python benchmarks/bench_torso.py
+
+# Peer trackers for benchmarks/bench_tracking.py only (never imported by pomona). norfair
+# pins numpy<2 and rich<15 without needing them; --no-deps keeps the venv's numpy 2.
+PEERS := $(VENV)/.peers-installed
+$(PEERS): $(STAMP)
+	$(BIN)/python -m pip install -q --disable-pip-version-check --no-deps norfair==2.3.0 filterpy==1.4.5 motpy==0.0.10
+	@touch $(PEERS)
+
+peers: $(PEERS)
 
 # Rebuild the shipped person models (torso: simulator; legs: ../shared/data/real/leg_tracker).
 models: $(STAMP)

@@ -31,9 +31,10 @@ def test_dataset_train_detect(bags):
     res = run("people", "dataset", bags / "r31.mcap", "--out", ds, "--features", "all")
     assert res.exit_code == 0, res.output
     with open(ds) as fh:
-        assert fh.readline().startswith("# pomona segments v1 ")
+        assert fh.readline().startswith("# pomona segments v2 ")
         header = next(csv.reader(fh))
-    assert header[:4] == ["recording", "stamp_ns", "segment", "label"] and len(header) == 24
+    assert header[:9] == ["recording", "stamp_ns", "scan", "segment", "label", "cx", "cy", "size", "width"]
+    assert len(header) == 29
     model = bags / "forest.npz"
     res = run("people", "train", ds, "--out", model, "--trees", "10")
     assert res.exit_code == 0, res.output

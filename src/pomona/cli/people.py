@@ -23,7 +23,8 @@ def dataset(
     scan_topic: Annotated[Optional[str], typer.Option("--scan-topic")] = None,
     label_topic: Annotated[Optional[str], typer.Option("--label-topic", help="PoseArray topic for --labels topic.")] = None,
     radius: Annotated[float, typer.Option("--radius", help="--labels topic: a segment within this of a label is positive (m).")] = 0.15,
-    features: Annotated[str, typer.Option("--features", help="Preset (torso, gdk, arras, all) or comma-separated names.")] = "all",
+    features: Annotated[str, typer.Option("--features", help="Preset (torso, gdk, arras, all, legs = arras + context) or comma-separated names.")] = "all",
+    unlabelled: Annotated[str, typer.Option("--unlabelled", help="--labels topic: the other segments are 'negative' or 'ignore' (label -1: context only, leg_tracker's protocol).")] = "negative",
     overrides: Annotated[Optional[list[str]], typer.Option("--set", help="e.g. --set segment.delta=0.13 --set preprocess.fov_min_deg=null")] = None,
 ) -> None:
     """Segment recordings and write one labelled feature row per segment."""
@@ -46,7 +47,7 @@ def dataset(
         elif labels in ("topic", "negative"):
             parts.append(dataset_from_labels(path, names, scan_topic=scan_topic, label_topic=label_topic, radius=radius,
                                              preprocess_cfg=cfg.preprocess, segment_cfg=cfg.segment,
-                                             all_negative=labels == "negative"))
+                                             all_negative=labels == "negative", unlabelled=unlabelled))
         elif labels == "perimeter":
             if not perimeter:
                 raise ConfigError("--labels perimeter needs --perimeter 'x1,y1;x2,y2;x3,y3'")
@@ -57,8 +58,9 @@ def dataset(
             raise ConfigError(f"--labels must be truth, topic, perimeter or negative, not {labels!r}")
     data = SegmentDataset.concat(parts)
     write_dataset_csv(data, out, cfg.preprocess, cfg.segment)
-    typer.echo(f"wrote {out}: {len(data)} segments ({int(data.y.sum())} positive) from {len(inputs)} recording(s), "
-               f"{len(names)} features")
+    typer.echo(f"wrote {out}: {len(data)} segments ({int((data.y == 1).sum())} positive"
+               + (f", {int((data.y < 0).sum())} unlabelled" if (data.y < 0).any() else "")
+               + f") from {len(inputs)} recording(s), {len(names)} features")
 
 
 def _load_datasets(paths: list[Path]):
@@ -75,11 +77,36 @@ def _load_datasets(paths: list[Path]):
     return SegmentDataset.concat([d for d, _, _ in loaded]), pre, seg
 
 
-def _params(classifier, trees, c_pos, c_neg, sigma, max_train, threshold, seed):
-    from pomona.people.train import TrainParams
+def _params(classifier, trees, c_pos, c_neg, sigma, max_train, threshold, seed, class_weight="balanced", gate="none",
+            temporal=False):
+    from pomona.errors import ConfigError
+    from pomona.people.gate import LEG_GATE, GateConfig
+    from pomona.people.temporal import TemporalConfig
+    from pomona.people.train import THRESHOLD_RULES, TrainParams
 
+    thr: float | str | None = None
+    if threshold is not None:
+        try:
+            thr = float(threshold)
+        except ValueError:
+            if threshold not in THRESHOLD_RULES:
+                raise ConfigError(f"--threshold must be a number or one of {', '.join(THRESHOLD_RULES)}, not {threshold!r}") from None
+            thr = threshold
+    if gate == "none":
+        g = GateConfig()
+    elif gate == "legs":
+        g = LEG_GATE
+    else:
+        try:
+            n, lo, hi = gate.split(",")
+            g = GateConfig(min_points=int(n), min_width=float(lo), max_width=float(hi))
+        except ValueError:
+            raise ConfigError(f"--gate must be none, legs or MIN_POINTS,MIN_WIDTH,MAX_WIDTH, not {gate!r}") from None
+    if class_weight not in ("balanced", "none"):
+        raise ConfigError(f"--class-weight must be balanced or none, not {class_weight!r}")
     return TrainParams(classifier=classifier, trees=trees, c_pos=c_pos, c_neg=c_neg, sigma=sigma, max_train=max_train,
-                       threshold=threshold, seed=seed)
+                       threshold=thr, seed=seed, class_weight=None if class_weight == "none" else class_weight, gate=g,
+                       temporal=TemporalConfig() if temporal else None)
 
 
 ClassifierOpt = Annotated[str, typer.Option("--classifier", help="forest (seed 002) or svdd (seed 000).")]
@@ -88,8 +115,11 @@ CPosOpt = Annotated[float, typer.Option("--c-pos", help="SVDD C₊.")]
 CNegOpt = Annotated[float, typer.Option("--c-neg", help="SVDD C₋.")]
 SigmaOpt = Annotated[float, typer.Option("--sigma", help="SVDD kernel width (standardised units).")]
 MaxTrainOpt = Annotated[int, typer.Option("--max-train", help="SVDD: at most this many training examples.")]
-ThresholdOpt = Annotated[Optional[float], typer.Option("--threshold", help="Decision threshold (default: 0.5 forest, 0 SVDD).")]
+ThresholdOpt = Annotated[Optional[str], typer.Option("--threshold", help="A number (default: 0.5 forest, 0 SVDD), or best-f1 / accuracy: chosen on inner out-of-fold scores of the training data.")]
 SeedOpt = Annotated[int, typer.Option("--seed")]
+WeightOpt = Annotated[str, typer.Option("--class-weight", help="Forest class weights: balanced or none.")]
+GateOpt = Annotated[str, typer.Option("--gate", help="Shape gate before the classifier: none, legs (≥ 4 points, 0.05–0.45 m wide) or MIN_POINTS,MIN_WIDTH,MAX_WIDTH.")]
+TemporalOpt = Annotated[bool, typer.Option("--temporal/--no-temporal", help="Add the second stage over partner and previous-scan scores (pomona.people.temporal).")]
 
 
 @app.command()
@@ -100,7 +130,8 @@ def train(
     classifier: ClassifierOpt = "forest",
     features: Annotated[Optional[str], typer.Option("--features", help="Subset of the dataset's features (default: all of them).")] = None,
     trees: TreesOpt = 20, c_pos: CPosOpt = 0.05, c_neg: CNegOpt = 0.5, sigma: SigmaOpt = 1.0, max_train: MaxTrainOpt = 1500,
-    threshold: ThresholdOpt = None, seed: SeedOpt = 0,
+    threshold: ThresholdOpt = None, seed: SeedOpt = 0, class_weight: WeightOpt = "balanced", gate: GateOpt = "none",
+    temporal: TemporalOpt = False,
 ) -> None:
     """Train a person classifier on segment datasets and save it with its settings."""
     from pomona.people.features import resolve_feature_names
@@ -108,11 +139,12 @@ def train(
 
     data, pre, seg = _load_datasets(datasets)
     names = resolve_feature_names(features) if features else data.feature_names
-    params = _params(classifier, trees, c_pos, c_neg, sigma, max_train, threshold, seed)
+    params = _params(classifier, trees, c_pos, c_neg, sigma, max_train, threshold, seed, class_weight, gate, temporal)
     model = train_model(data, names, params, pre, seg,
                         metadata={"datasets": [str(p) for p in datasets], "recordings": list(data.recordings)})
     model.save(out)
-    typer.echo(f"wrote {out}: {classifier} on {len(names)} features, {len(data)} segments ({int(data.y.sum())} positive)")
+    typer.echo(f"wrote {out}: {classifier}{' + temporal stage' if temporal else ''} on {len(names)} features, "
+               f"{len(data)} segments ({int((data.y == 1).sum())} positive), threshold {model.threshold:.4g}")
 
 
 @app.command("eval")
@@ -122,11 +154,12 @@ def evaluate(
     json_out: Annotated[Path, typer.Option("--json", help="Metrics report (JSON).")],
     scores_out: Annotated[Optional[Path], typer.Option("--scores-out", help="One row per test segment: label,score,pred.")] = None,
     model: Annotated[Optional[Path], typer.Option("--model", "-m", help="Score with this model instead of cross-validating.")] = None,
-    split: Annotated[str, typer.Option("--split", help="7:3 (seeds), kfold:K, or loro (leave one recording out).")] = "7:3",
+    split: Annotated[str, typer.Option("--split", help="7:3 (seeds), kfold:K, blocks:K (time blocks; use for --temporal) or loro (leave one recording out).")] = "7:3",
     classifier: ClassifierOpt = "forest",
     features: Annotated[Optional[str], typer.Option("--features")] = None,
     trees: TreesOpt = 20, c_pos: CPosOpt = 0.05, c_neg: CNegOpt = 0.5, sigma: SigmaOpt = 1.0, max_train: MaxTrainOpt = 1500,
-    threshold: ThresholdOpt = None, seed: SeedOpt = 0,
+    threshold: ThresholdOpt = None, seed: SeedOpt = 0, class_weight: WeightOpt = "balanced", gate: GateOpt = "none",
+    temporal: TemporalOpt = False,
 ) -> None:
     """Accuracy, precision, recall, F1 and ROC AUC (seed 000 eqs. 9–12), per fold and pooled."""
     import json
@@ -140,16 +173,18 @@ def evaluate(
     data, pre, seg = _load_datasets(datasets)
     if model is not None:
         m = PersonModel.load(model)
-        s = m.score(columns(data, m.feature_names))
-        thr = m.threshold if threshold is None else threshold
+        columns(data, m.feature_names)  # a clear error when the dataset lacks the model's features
+        lab = np.flatnonzero(data.y >= 0)
+        s = m.score_dataset(data)[lab]
+        thr = m.threshold if threshold is None else float(threshold)
         p = (s >= thr).astype(np.int64)
-        ev = Evaluation(data.y, s, p, np.arange(len(data)),
+        ev = Evaluation(data.y[lab], s, p, lab,
                         {"model": str(model), "features": list(m.feature_names), "classifier": m.kind,
-                         "threshold": thr, "pooled": summarise(data.y, s, p)})
+                         "temporal": m.temporal is not None, "threshold": thr, "pooled": summarise(data.y[lab], s, p)})
     else:
         names = resolve_feature_names(features) if features else data.feature_names
-        ev = cross_validate(data, names, _params(classifier, trees, c_pos, c_neg, sigma, max_train, threshold, seed),
-                            pre, seg, split)
+        params = _params(classifier, trees, c_pos, c_neg, sigma, max_train, threshold, seed, class_weight, gate, temporal)
+        ev = cross_validate(data, names, params, pre, seg, split)
     ev.report["datasets"] = [str(p) for p in datasets]
     json_out.write_text(json.dumps(ev.report, indent=2, default=float) + "\n")
     if scores_out is not None:
@@ -242,3 +277,34 @@ def _write_detection_bag(path: Path, per_scan) -> None:
             poses = [to_ros.pose_msg(Pose3D(np.array([d.x, d.y, 0.0]))) for d in found]
             bag.write("/people/detections", stamp,
                       types["geometry_msgs/msg/PoseArray"](header=to_ros.header_msg(stamp, scan.frame_id), poses=poses))
+
+
+@app.command()
+@clean_errors
+def track(
+    input: Annotated[Path, typer.Argument(help="A recording with LaserScans.")],
+    model: Annotated[str, typer.Option("--model", "-m", help="Model file, or a shipped model: torso, legs (legs are paired into people).")],
+    out: Annotated[Path, typer.Option("--out", "-o", help="Tracks CSV: stamp_ns,track_id,x,y (confirmed tracks, scan frame).")],
+    scan_topic: Annotated[Optional[str], typer.Option("--scan-topic")] = None,
+    odom_topic: Annotated[Optional[str], typer.Option("--odom-topic", help="nav_msgs/Odometry: track in its frame (moving robot).")] = None,
+    fixed_frame: Annotated[Optional[str], typer.Option("--fixed-frame", help="Track in this TF frame (e.g. odom) using the recording's /tf.")] = None,
+    counts_out: Annotated[Optional[Path], typer.Option("--counts-out", help="Counts CSV per scan (present, unique, zone and line events).")] = None,
+    mcap_out: Annotated[Optional[Path], typer.Option("--mcap-out", help="MCAP with the scan, detections, tracks and markers (Foxglove).")] = None,
+    extended: Annotated[bool, typer.Option("--extended", help="Add vx,vy,status,x_fixed,y_fixed columns to the tracks CSV.")] = False,
+    config: Annotated[Optional[Path], typer.Option("--config", help="YAML of PeopleTrackerConfig (tracker.*, pair_legs, zone, line).")] = None,
+    overrides: Annotated[Optional[list[str]], typer.Option("--set", help="e.g. --set tracker.max_coast_s=1 --set 'line=[[0,-2],[0,2]]'")] = None,
+    threshold: Annotated[Optional[float], typer.Option("--threshold", help="Override the model's detection threshold.")] = None,
+) -> None:
+    """Detect and track people in every scan; confirmed tracks per scan, counts, and an MCAP for Foxglove."""
+    from pomona.tracking.outputs import TrackOutputs
+    from pomona.tracking.pipeline import PeopleTracker, load_tracker_config
+    from pomona.tracking.run import track_recording
+
+    tracker = PeopleTracker(model, load_tracker_config(config, overrides), threshold)
+    with TrackOutputs(out, counts_out, mcap_out, extended) as outputs:
+        summary = track_recording(input, tracker, outputs.write, scan_topic=scan_topic, odom_topic=odom_topic,
+                                  fixed_frame=fixed_frame)
+    c = summary["counts"]
+    typer.echo(f"wrote {out}: {outputs.rows} track rows from {summary['scans']} scans of {summary['topic']} "
+               f"({summary['frame']}); people now {c['present']}, unique {c['unique']}"
+               + (f"; {summary['no_pose']} scans without a pose were skipped" if summary["no_pose"] else ""))

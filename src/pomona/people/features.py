@@ -4,7 +4,9 @@
 family once. Names are those of :data:`pomona.people.features_torso.TORSO_FEATURES`
 and :data:`pomona.people.features_arras.ARRAS_FEATURES`; presets:
 ``torso`` (seed 000's six), ``gdk`` (seed 000's best combination G-D-k̄),
-``arras`` (seed 002's fourteen) and ``all``.
+``arras`` (seed 002's fourteen), ``all`` (both), and ``legs`` (the fourteen plus
+the eight per-scan context features of :mod:`pomona.people.context`, ``context.*``,
+which need the scan the segments came from).
 """
 
 from __future__ import annotations
@@ -12,9 +14,10 @@ from __future__ import annotations
 import numpy as np
 
 from pomona.errors import ConfigError
+from pomona.people.context import CONTEXT_FEATURES, context_features
 from pomona.people.features_arras import ARRAS_FEATURES, arras_features
 from pomona.people.features_torso import TORSO_FEATURES, torso_features
-from pomona.types import Segments
+from pomona.types import LaserScan, Segments
 
 PRESETS: dict[str, tuple[str, ...]] = {
     "torso": TORSO_FEATURES,
@@ -22,7 +25,8 @@ PRESETS: dict[str, tuple[str, ...]] = {
     "arras": tuple(f"arras.{n}" for n in ARRAS_FEATURES),
 }
 PRESETS["all"] = PRESETS["torso"] + PRESETS["arras"]
-ALL_NAMES = PRESETS["all"]
+PRESETS["legs"] = PRESETS["arras"] + tuple(f"context.{n}" for n in CONTEXT_FEATURES)
+ALL_NAMES = PRESETS["all"] + tuple(f"context.{n}" for n in CONTEXT_FEATURES)
 
 
 def resolve_feature_names(spec: str | list[str] | tuple[str, ...]) -> tuple[str, ...]:
@@ -37,10 +41,19 @@ def resolve_feature_names(spec: str | list[str] | tuple[str, ...]) -> tuple[str,
     return names
 
 
-def compute_features(seg: Segments, names: tuple[str, ...]) -> np.ndarray:
-    """The ``(len(seg), len(names))`` feature matrix of the named features."""
+def needs_scan(names: tuple[str, ...]) -> bool:
+    """True when some of ``names`` are per-scan context features (they need the scan)."""
+    return any(n.startswith("context.") for n in names)
+
+
+def compute_features(seg: Segments, names: tuple[str, ...], scan: LaserScan | None = None) -> np.ndarray:
+    """The ``(len(seg), len(names))`` feature matrix of the named features.
+
+    ``scan`` is the preprocessed scan the segments were cut from; the ``context.*``
+    features need it.
+    """
     out = np.zeros((len(seg), len(names)))
-    torso = arras = None
+    torso = arras = context = None
     for j, name in enumerate(names):
         if name in TORSO_FEATURES:
             torso = torso_features(seg) if torso is None else torso
@@ -48,6 +61,11 @@ def compute_features(seg: Segments, names: tuple[str, ...]) -> np.ndarray:
         elif name.startswith("arras.") and name[6:] in ARRAS_FEATURES:
             arras = arras_features(seg) if arras is None else arras
             out[:, j] = arras[:, ARRAS_FEATURES.index(name[6:])]
+        elif name.startswith("context.") and name[8:] in CONTEXT_FEATURES:
+            if scan is None:
+                raise ConfigError(f"feature {name!r} needs the scan the segments came from")
+            context = context_features(seg, scan) if context is None else context
+            out[:, j] = context[:, CONTEXT_FEATURES.index(name[8:])]
         else:
             raise ConfigError(f"unknown feature {name!r}")
     return out

@@ -3,8 +3,10 @@
 The header records everything ``detect`` needs to reproduce training exactly:
 schema and version, the classifier kind, the feature names, the standardisation
 (mean and scale, applied inside the model), the preprocessing and segmentation
-configs, the sensor profile, the decision threshold and free-form training
-metadata. Files load with ``numpy.load(..., allow_pickle=False)``.
+configs, the shape gate, the sensor profile, the decision threshold and free-form
+training metadata; a *temporal* model adds a second-stage forest and its
+:class:`~pomona.people.temporal.TemporalConfig` (arrays ``t.clf.*``). Files load
+with ``numpy.load(..., allow_pickle=False)``.
 """
 
 from __future__ import annotations
@@ -20,12 +22,28 @@ import numpy as np
 from pomona.config import validate
 from pomona.errors import ModelError
 from pomona.people.forest import ForestArrays
+from pomona.people.gate import GateConfig
 from pomona.people.preprocess import PreprocessConfig
 from pomona.people.segment import SegmentConfig
 from pomona.people.svdd import SVDD
+from pomona.people.temporal import TemporalConfig, dataset_columns
 
 SCHEMA = "pomona.person-model"
 VERSION = 1
+
+
+@dataclass
+class TemporalStage:
+    """Second stage of a temporal model: a forest over [features, first-stage score, context columns]."""
+
+    classifier: ForestArrays
+    config: TemporalConfig = field(default_factory=TemporalConfig)
+
+    def score(self, X: np.ndarray, s1: np.ndarray, context: np.ndarray) -> np.ndarray:
+        """Second-stage probability of each row."""
+        if len(s1) == 0:
+            return np.zeros(0)
+        return self.classifier.predict_proba(np.column_stack([X, s1, context]))
 
 
 @dataclass
@@ -41,6 +59,8 @@ class PersonModel:
     segment: SegmentConfig = field(default_factory=SegmentConfig)
     sensor: dict[str, Any] = field(default_factory=dict)
     metadata: dict[str, Any] = field(default_factory=dict)
+    gate: GateConfig = field(default_factory=GateConfig)
+    temporal: TemporalStage | None = None
 
     @property
     def kind(self) -> str:
@@ -64,6 +84,33 @@ class PersonModel:
             return self.classifier.decision_function(Z)
         return self.classifier.predict_proba(Z)
 
+    def first_stage(self, X: np.ndarray, sizes: np.ndarray, widths: np.ndarray) -> np.ndarray:
+        """First-stage score of each segment, 0 where the gate stops it."""
+        ok = self.gate.passes(sizes, widths)
+        s = np.zeros(len(ok))
+        if ok.any():
+            s[ok] = self.score(np.asarray(X)[ok])
+        return s
+
+    def score_dataset(self, data, rows: np.ndarray | None = None) -> np.ndarray:
+        """Final scores of ``rows`` of a :class:`~pomona.people.dataset.SegmentDataset` (all by default).
+
+        The temporal stage needs the other segments of the same and earlier scans: it
+        is computed over the whole dataset, then ``rows`` are taken (the dataset must
+        hold every segment of its scans — :mod:`pomona.people.dataset` keeps them).
+        """
+        from pomona.people.train import columns
+
+        X = columns(data, self.feature_names)
+        if self.temporal is None:
+            rows = np.arange(len(data)) if rows is None else np.asarray(rows)
+            return self.first_stage(X[rows], data.size[rows], data.width[rows])
+        s1 = self.first_stage(X, data.size, data.width)
+        ctx = dataset_columns(data.centroid, s1, data.recording, data.scan, data.stamp_ns, self.temporal.config)
+        ok = self.gate.passes(data.size, data.width)
+        s = np.where(ok, self.temporal.score(X, s1, ctx) if len(data) else np.zeros(0), 0.0)
+        return s if rows is None else s[np.asarray(rows)]
+
     def save(self, path: str | Path) -> Path:
         """Write the model to ``path`` (``.npz``)."""
         path = Path(path)
@@ -71,8 +118,12 @@ class PersonModel:
             "schema": SCHEMA, "version": VERSION, "kind": self.kind, "features": list(self.feature_names),
             "threshold": float(self.threshold), "preprocess": self.preprocess.model_dump(),
             "segment": self.segment.model_dump(), "sensor": self.sensor, "metadata": self.metadata,
+            "gate": self.gate.model_dump(),
         }
         arrays = {f"clf.{k}": v for k, v in self.classifier.to_arrays().items()}
+        if self.temporal is not None:
+            header["temporal"] = self.temporal.config.model_dump()
+            arrays.update({f"t.clf.{k}": v for k, v in self.temporal.classifier.to_arrays().items()})
         arrays["mean"], arrays["scale"] = np.asarray(self.mean, float), np.asarray(self.scale, float)
         arrays["header"] = np.frombuffer(json.dumps(header, sort_keys=True).encode(), dtype=np.uint8)
         _write_npz(path, arrays)
@@ -109,10 +160,18 @@ class PersonModel:
                 clf = ForestArrays.from_arrays(clf_arrays)
             else:
                 raise ModelError(f"unknown classifier kind {kind!r}")
+            temporal = None
+            if "temporal" in header:
+                t_arrays = {k[6:]: v for k, v in arrays.items() if k.startswith("t.clf.")}
+                temporal = TemporalStage(ForestArrays.from_arrays(t_arrays),
+                                         validate(TemporalConfig, header["temporal"], source=f"{path} temporal"))
+                if temporal.classifier.n_features != len(names) + 1 + temporal.config.n_columns():
+                    raise ModelError("the temporal stage does not match the feature count")
             model = cls(clf, names, arrays["mean"], arrays["scale"], float(header["threshold"]),
                         validate(PreprocessConfig, header["preprocess"], source=f"{path} preprocess"),
                         validate(SegmentConfig, header["segment"], source=f"{path} segment"),
-                        dict(header.get("sensor", {})), dict(header.get("metadata", {})))
+                        dict(header.get("sensor", {})), dict(header.get("metadata", {})),
+                        validate(GateConfig, header.get("gate", {}), source=f"{path} gate"), temporal)
         except ModelError as exc:
             raise ModelError(f"{path}: {exc}") from None
         except Exception as exc:  # missing keys, wrong types, config errors
@@ -141,7 +200,7 @@ def _write_npz(path: Path, arrays: dict[str, np.ndarray]) -> None:
 def resolve_model(name_or_path: str | Path) -> Path:
     """A model file path, or the name of a shipped model (``torso``, ``legs``)."""
     path = Path(name_or_path)
-    if path.suffix == ".npz" or path.exists():
+    if path.suffix == ".npz" or path.is_file():
         return path
     shipped = Path(__file__).resolve().parents[1] / "models" / f"{name_or_path}.npz"
     if shipped.is_file():

@@ -1,0 +1,109 @@
+"""Leg pairing: two leg detections at leg height make one person detection.
+
+A 2D lidar at knee height sees each leg as its own cluster. Two legs closer than
+``max_pair_distance`` may belong to one person; leg_tracker (Leigh et al., ICRA 2015,
+``joint_leg_tracker.py``) uses ``max_leg_pairing_dist = 0.8`` m, which covers a long
+walking stride (0.6–0.8 m between the feet); that is the default here. The person is
+at the midpoint of its two legs with the mean of their scores.
+
+Pairing methods:
+
+* ``"optimal"`` (default): as many pairs as possible and, among those, the least total
+  leg-to-leg distance — exact, by enumerating the matchings of each connected group of
+  legs (groups are tiny: legs of people standing within 0.8 m of each other). Groups
+  larger than ``_MAX_EXACT`` legs fall back to greedy.
+* ``"greedy"``: repeatedly pair the closest two unpaired legs.
+
+On the row A–B–C–D with gaps 0.3, 0.25, 0.3 m greedy pairs B–C and strands A and D;
+optimal pairs A–B and C–D.
+
+Unpaired legs (``unpaired``): ``"keep"`` (default) reports each as a single-leg person
+candidate at the leg, with its score times ``single_score_factor`` (default 0.5): when
+walking side-on to the scanner one leg hides the other for several scans, and dropping
+single legs would starve the tracker exactly then; the lower score lets a tracker's
+``birth_min_score`` keep single legs from *starting* tracks. ``"drop"`` discards them.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+from typing import Literal
+
+import numpy as np
+from scipy.sparse.csgraph import connected_components
+from scipy.spatial.distance import cdist
+
+_MAX_EXACT = 12
+
+
+def _greedy(d: np.ndarray, idx: np.ndarray, limit: float) -> list[tuple[int, int]]:
+    """Closest-first pairing of the legs ``idx`` under the distance matrix ``d``."""
+    sub = d[np.ix_(idx, idx)]
+    iu, ju = np.triu_indices(idx.size, 1)
+    order = np.argsort(sub[iu, ju], kind="stable")
+    used, pairs = set(), []
+    for k in order:
+        i, j = int(iu[k]), int(ju[k])
+        if sub[i, j] > limit:
+            break
+        if i not in used and j not in used:
+            used.update((i, j))
+            pairs.append((int(idx[i]), int(idx[j])))
+    return pairs
+
+
+def _optimal(d: np.ndarray, idx: np.ndarray, limit: float) -> list[tuple[int, int]]:
+    """Exact max-cardinality, min-total-distance matching of the legs ``idx``."""
+    n = idx.size
+    sub = d[np.ix_(idx, idx)]
+
+    @lru_cache(maxsize=None)
+    def best(free: int) -> tuple[int, float, tuple[tuple[int, int], ...]]:
+        """(pairs, total distance, pairs) of the best matching of the legs in the bit set ``free``."""
+        if free == 0:
+            return 0, 0.0, ()
+        i = (free & -free).bit_length() - 1  # lowest free leg: leave it single or pair it
+        rest = free & ~(1 << i)
+        cand = best(rest)
+        for j in range(i + 1, n):
+            if rest >> j & 1 and sub[i, j] <= limit:
+                k, tot, pr = best(rest & ~(1 << j))
+                if (k + 1, -(tot + sub[i, j])) > (cand[0], -cand[1]):
+                    cand = (k + 1, tot + sub[i, j], pr + ((i, j),))
+        return cand
+
+    return [(int(idx[i]), int(idx[j])) for i, j in best((1 << n) - 1)[2]]
+
+
+def pair_legs(
+    legs: np.ndarray,
+    max_pair_distance: float = 0.8,
+    method: Literal["optimal", "greedy"] = "optimal",
+    unpaired: Literal["keep", "drop"] = "keep",
+    single_score_factor: float = 0.5,
+) -> np.ndarray:
+    """Person detections ``(M, 3)`` = ``[x, y, score]`` from leg detections ``(N, 3)`` = ``[x, y, score]``.
+
+    Pairs come first (ordered by their first leg's index), then the kept single legs
+    in input order. Rows with a non-finite value are ignored.
+    """
+    legs = np.asarray(legs, dtype=np.float64).reshape(-1, 3)
+    legs = legs[np.isfinite(legs).all(axis=1)]
+    if legs.shape[0] == 0:
+        return np.zeros((0, 3))
+    d = cdist(legs[:, :2], legs[:, :2])
+    close = (d <= max_pair_distance) & ~np.eye(legs.shape[0], dtype=bool)
+    n_groups, group = connected_components(close, directed=False)
+    pairs: list[tuple[int, int]] = []
+    for g in range(n_groups):
+        idx = np.flatnonzero(group == g)
+        if idx.size < 2:
+            continue
+        exact = method == "optimal" and idx.size <= _MAX_EXACT
+        pairs += (_optimal if exact else _greedy)(d, idx, max_pair_distance)
+    pairs.sort()
+    out = [np.r_[(legs[i, :2] + legs[j, :2]) / 2.0, (legs[i, 2] + legs[j, 2]) / 2.0] for i, j in pairs]
+    if unpaired == "keep":
+        used = {k for p in pairs for k in p}
+        out += [np.r_[legs[k, :2], legs[k, 2] * single_score_factor] for k in range(legs.shape[0]) if k not in used]
+    return np.array(out).reshape(-1, 3)

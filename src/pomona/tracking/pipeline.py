@@ -1,0 +1,100 @@
+"""People tracking on scans: detector → (leg pairing) → fixed frame → tracker → counter.
+
+:class:`PeopleTracker` composes the person detector of :mod:`pomona.people` with the
+tracker of this package, one ``update(scan, pose)`` per scan:
+
+1. detect people (torso/hip models: one segment is a person) or legs (leg models:
+   :func:`~pomona.tracking.legs.pair_legs` makes persons of leg pairs); the model's
+   ``metadata["target"]`` (``person`` or ``legs``) picks, ``pair_legs`` overrides;
+2. with a ``pose`` (the scan frame's pose in a fixed frame, from odometry or TF),
+   move the detections into the fixed frame, so a turning robot does not drag its
+   tracks around; without one, the scan frame is the fixed frame (static sensor);
+3. update the :class:`~pomona.tracking.tracker.Tracker` and the
+   :class:`~pomona.tracking.counting.PeopleCounter` (zone and line in the fixed frame);
+4. report the tracks in the fixed frame and in the scan frame of this scan.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from pydantic import Field
+
+from pomona.config import ConfigModel
+from pomona.tracking.config import TrackerConfig
+from pomona.tracking.counting import CountSnapshot, PeopleCounter
+from pomona.tracking.frames import to_fixed_frame, tracks_to_scan_frame
+from pomona.tracking.legs import pair_legs
+from pomona.tracking.track import Track
+from pomona.tracking.tracker import Tracker
+from pomona.types import LaserScan
+
+
+class PeopleTrackerConfig(ConfigModel):
+    """Detection-to-track settings (override from the CLI with ``--set tracker.max_coast_s=1``)."""
+
+    tracker: TrackerConfig = Field(default_factory=TrackerConfig)
+    pair_legs: bool | None = Field(None, description="pair leg detections into people (null: from the model)")
+    max_pair_distance: float = Field(0.8, gt=0, description="legs closer than this may be one person (m)")
+    unpaired: str = Field("keep", pattern="^(keep|drop)$", description="single legs: keep (half score) or drop")
+    zone: list[list[float]] | None = Field(None, description="counting polygon [[x, y], …] in the fixed frame (m)")
+    line: list[list[float]] | None = Field(None, description="counting line [[x1, y1], [x2, y2]] in the fixed frame (m)")
+
+
+@dataclass
+class TrackFrame:
+    """What one scan gave: detections (scan frame), tracks (fixed and scan frame) and the counts."""
+
+    stamp_ns: int
+    frame_id: str
+    detections: np.ndarray  # (N, 3) x, y, score of people (after pairing), scan frame
+    tracks: list[Track]  # fixed frame
+    tracks_scan: list[Track]  # this scan's frame
+    counts: CountSnapshot
+    legs: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))  # (K, 3) leg detections before pairing
+
+    def confirmed(self, scan_frame: bool = True) -> list[Track]:
+        """Confirmed tracks (coasting ones included: a confirmed person hidden for a moment)."""
+        return [t for t in (self.tracks_scan if scan_frame else self.tracks) if t.is_confirmed]
+
+
+class PeopleTracker:
+    """Detector, leg pairing, tracker and counter with explicit state; one :meth:`update` per scan."""
+
+    def __init__(self, model, config: PeopleTrackerConfig | None = None, threshold: float | None = None) -> None:
+        from pomona.people.detector import PersonDetector
+
+        self.config = config or PeopleTrackerConfig()
+        self.detector = PersonDetector(model, threshold)
+        target = self.detector.model.metadata.get("target", "person")
+        self.pairs = self.config.pair_legs if self.config.pair_legs is not None else target == "legs"
+        self.tracker = Tracker(self.config.tracker)
+        zone = None if self.config.zone is None else np.asarray(self.config.zone, float)
+        line = None if self.config.line is None else np.asarray(self.config.line, float)
+        self.counter = PeopleCounter(zone=zone, line=line)
+
+    def people(self, scan: LaserScan) -> tuple[np.ndarray, np.ndarray]:
+        """Person detections ``(N, 3)`` and the leg detections they came from (scan frame)."""
+        found = self.detector.detect(scan)
+        dets = np.array([[d.x, d.y, d.score] for d in found]).reshape(-1, 3)
+        if not self.pairs:
+            return dets, np.zeros((0, 3))
+        return pair_legs(dets, self.config.max_pair_distance, unpaired=self.config.unpaired), dets
+
+    def update(self, scan: LaserScan, pose: np.ndarray | None = None) -> TrackFrame:
+        """Track the people of ``scan``; ``pose`` = (x, y, yaw) of the scan frame in the fixed frame, or None."""
+        people, legs = self.people(scan)
+        xy = people[:, :2] if pose is None else to_fixed_frame(people[:, :2], pose)
+        tracks = self.tracker.update(scan.stamp_ns, xy, people[:, 2])
+        counts = self.counter.update(scan.stamp_ns, tracks)
+        in_scan = tracks if pose is None else tracks_to_scan_frame(tracks, pose)
+        return TrackFrame(scan.stamp_ns, scan.frame_id, people, tracks, in_scan, counts, legs)
+
+
+def load_tracker_config(path: str | Path | None, overrides: list[str] | None = None) -> PeopleTrackerConfig:
+    """A :class:`PeopleTrackerConfig` from a YAML file (or the defaults) and ``--set`` overrides."""
+    from pomona.config import load_config
+
+    return load_config(PeopleTrackerConfig, path, overrides or [])

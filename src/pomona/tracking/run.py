@@ -1,0 +1,93 @@
+"""Track the people of a whole recording: scans in, one callback per scan out, with a progress bar.
+
+Poses for a moving robot come from ``--odom-topic`` (nav_msgs/Odometry) or
+``--fixed-frame`` (TF); with neither, the sensor is taken to be static. A scan with
+no pose (outside the odometry's time span) is skipped and counted, never tracked in
+the wrong frame.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+from pathlib import Path
+
+from pomona.tracking.pipeline import PeopleTracker, TrackFrame
+from pomona.types import LaserScan
+
+
+def track_recording(path: str | Path, tracker: PeopleTracker, sink: Callable[[LaserScan, TrackFrame], None], *,
+                    scan_topic: str | None = None, odom_topic: str | None = None, fixed_frame: str | None = None,
+                    progress: bool = True) -> dict:
+    """Run ``tracker`` over every scan of ``path``, calling ``sink(scan, frame)``; return a summary."""
+    import numpy as np
+
+    from pomona.errors import InputError
+    from pomona.io.reader import open_recording
+    from pomona.tracking.poses import odometry_poses, tf_poses
+
+    if odom_topic and fixed_frame:
+        raise InputError("give --odom-topic or --fixed-frame, not both")
+    with open_recording(path) as rec:
+        topic = scan_topic or _scan_topic(rec, path)
+        poses, frame = None, "scan frame (static sensor)"
+        if odom_topic or fixed_frame:
+            first = next(iter(rec.scans(topic)), None)
+            if first is None:
+                raise InputError("no scans", path=path, topic=topic)
+            if odom_topic:
+                poses = odometry_poses(rec, odom_topic, first.frame_id)
+            else:
+                stamps = np.array([s.stamp_ns for s in rec.scans(topic)])
+                poses = tf_poses(rec, fixed_frame, first.frame_id, stamps)
+            frame = f"fixed frame {poses.fixed_frame}"
+        n = no_pose = 0
+        total = rec.topics[topic].count
+        with _progress(progress, total, f"tracking {topic}") as tick:
+            for scan in rec.scans(topic):
+                pose = None
+                if poses is not None:
+                    pose = poses.at(scan.stamp_ns)
+                    if pose is None:
+                        no_pose += 1
+                        tick()
+                        continue
+                sink(scan, tracker.update(scan, pose))
+                n += 1
+                tick()
+    return {"scans": n, "topic": topic, "frame": frame, "no_pose": no_pose,
+            "counts": dataclasses.asdict(tracker.counter.snapshot), "dwell_s": tracker.counter.dwell_s(),
+            "stats": dataclasses.asdict(tracker.tracker.stats)}
+
+
+def _scan_topic(rec, path) -> str:
+    from pomona.errors import InputError
+
+    topics = rec.topics_of_type("sensor_msgs/msg/LaserScan")
+    if len(topics) != 1:
+        raise InputError(f"{len(topics)} LaserScan topics ({', '.join(topics) or 'none'}): choose one with --scan-topic", path=path)
+    return topics[0]
+
+
+class _progress:
+    """A rich progress bar on a terminal (stderr), nothing otherwise."""
+
+    def __init__(self, enabled: bool, total: int | None, label: str) -> None:
+        import sys
+
+        self.bar = None
+        if enabled and sys.stderr.isatty():
+            from rich.progress import Progress
+
+            self.bar = Progress(transient=True)
+            self.task = self.bar.add_task(label, total=total)
+
+    def __enter__(self):
+        if self.bar is None:
+            return lambda: None
+        self.bar.__enter__()
+        return lambda: self.bar.advance(self.task)
+
+    def __exit__(self, *exc) -> None:
+        if self.bar is not None:
+            self.bar.__exit__(*exc)

@@ -1,0 +1,103 @@
+"""Leg pairing on known layouts, and the optimal pairing against brute force."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+
+from pomona.tracking import pair_legs
+
+
+def _rows(a):
+    return sorted(map(tuple, np.round(a, 9)))
+
+
+def test_two_close_legs_make_one_person_at_their_midpoint():
+    out = pair_legs(np.array([[1.0, 0.0, 0.9], [1.0, 0.3, 0.7]]))
+    assert np.allclose(out, [[1.0, 0.15, 0.8]])
+
+
+def test_legs_too_far_apart_stay_single():
+    legs = np.array([[0.0, 0.0, 0.8], [1.0, 0.0, 0.6]])
+    assert np.allclose(pair_legs(legs), [[0.0, 0.0, 0.4], [1.0, 0.0, 0.3]])
+    assert pair_legs(legs, unpaired="drop").shape == (0, 3)
+    assert np.allclose(pair_legs(legs, single_score_factor=1.0)[:, 2], [0.8, 0.6])
+    assert pair_legs(legs, max_pair_distance=1.0).shape == (1, 3)
+
+
+def test_two_people_four_legs():
+    legs = np.array([[3.0, 0.0, 1.0], [0.0, 0.0, 1.0], [3.3, 0.0, 1.0], [0.2, 0.1, 1.0]])
+    assert _rows(pair_legs(legs)) == [(0.1, 0.05, 1.0), (3.15, 0.0, 1.0)]
+
+
+def test_chain_optimal_pairs_ends_greedy_strands_them():
+    """A–B–C–D with gaps 0.3, 0.25, 0.3 m: optimal AB + CD, greedy BC + singles A and D."""
+    legs = np.array([[0.0, 0, 1], [0.3, 0, 1], [0.55, 0, 1], [0.85, 0, 1]])
+    assert _rows(pair_legs(legs)) == [(0.15, 0.0, 1.0), (0.7, 0.0, 1.0)]
+    greedy = pair_legs(legs, method="greedy")
+    assert _rows(greedy) == [(0.0, 0.0, 0.5), (0.425, 0.0, 1.0), (0.85, 0.0, 0.5)]
+    assert pair_legs(legs, method="greedy", unpaired="drop").shape == (1, 3)
+
+
+def test_three_legs_pairs_the_closest_two():
+    legs = np.array([[0.0, 0, 1], [0.5, 0, 1], [0.7, 0, 1]])
+    assert _rows(pair_legs(legs, unpaired="drop")) == [(0.6, 0.0, 1.0)]
+
+
+def test_empty_nan_and_single():
+    assert pair_legs(np.zeros((0, 3))).shape == (0, 3)
+    assert pair_legs([]).shape == (0, 3)
+    assert np.allclose(pair_legs([[1.0, 2.0, 0.8]]), [[1.0, 2.0, 0.4]])
+    out = pair_legs([[np.nan, 0, 1], [0.0, 0, 1], [0.2, 0, 1], [0.1, np.inf, 1]])
+    assert np.allclose(out, [[0.1, 0.0, 1.0]])
+
+
+def _brute(legs, limit):
+    """(max pairs, min total distance) over all matchings of a small leg set."""
+    n = len(legs)
+    d = np.linalg.norm(legs[:, None, :2] - legs[None, :, :2], axis=-1)
+    best = (0, 0.0)
+
+    def rec(free, k, tot):
+        nonlocal best
+        if (k, -tot) > (best[0], -best[1]):
+            best = (k, tot)
+        if not free:
+            return
+        i, rest = free[0], free[1:]
+        rec(rest, k, tot)
+        for j in rest:
+            if d[i, j] <= limit:
+                rec([x for x in rest if x != j], k + 1, tot + d[i, j])
+
+    rec(list(range(n)), 0, 0.0)
+    return best
+
+
+@pytest.mark.parametrize("seed", range(30))
+def test_optimal_pairing_matches_brute_force(seed):
+    rng = np.random.default_rng(seed)
+    legs = np.column_stack((rng.uniform(0, 2, (7, 2)), np.ones(7)))
+    out = pair_legs(legs, unpaired="drop")
+    k, total = _brute(legs, 0.8)
+    assert out.shape[0] == k
+    # recover the pair lengths from the kept legs: each output is the midpoint of two legs
+    used_pairs = []
+    for m in out:
+        cands = [(i, j) for i, j in itertools.combinations(range(7), 2) if np.allclose((legs[i, :2] + legs[j, :2]) / 2, m[:2])]
+        assert cands
+        used_pairs.append(cands[0])
+    dist = sum(np.linalg.norm(legs[i, :2] - legs[j, :2]) for i, j in used_pairs)
+    assert dist == pytest.approx(total)
+    greedy = pair_legs(legs, method="greedy", unpaired="drop")
+    assert greedy.shape[0] <= k
+
+
+def test_large_group_falls_back_to_greedy():
+    """14 legs 0.1 m apart form one group above the exact limit: greedy, the same answer as method="greedy"."""
+    legs = np.column_stack((np.arange(14) * 0.1, np.zeros(14), np.ones(14)))
+    out = pair_legs(legs, unpaired="drop")
+    assert out.shape == (7, 3)
+    assert np.array_equal(out, pair_legs(legs, method="greedy", unpaired="drop"))
