@@ -203,8 +203,26 @@ def _text(summary: dict, bag: Path, picture: Path) -> str:
     if d:
         lines.append(f"  detector shipped '{d['model']}' model: worker found in {d['worker_found_scans']}/{d['scans']} scans, "
                      f"{d['false_detections_per_scan']} false detections per scan")
+    t = summary.get("tracking")
+    if t:
+        lines.append(f"  tracking {t['track_rows']} confirmed-track rows over {t['scans']} scans, {t['unique_tracks']} ids "
+                     f"→ {t['tracks_csv']}; seed-002 view ({t['view_frames']} frames) → {t['view']}")
     lines.append(f"  picture  {picture}")
     return "\n".join(lines)
+
+
+def _track(bag: Path, out_dir: Path) -> dict:
+    """Track the people of the demo run (torso model, odometry frame) and render the seed-002 view as a GIF."""
+    from pomona.tracking.outputs import TrackOutputs
+    from pomona.tracking.pipeline import PeopleTracker
+    from pomona.tracking.run import track_recording
+    from pomona.viz.trackview import view_recording
+
+    with TrackOutputs(out_dir / "tracks.csv", out_dir / "counts.csv", None) as outputs:
+        s = track_recording(bag, PeopleTracker("torso"), outputs.write, odom_topic="/odom", progress=False)
+    v = view_recording(bag, PeopleTracker("torso"), out_dir / "tracks.gif", odom_topic="/odom", fps=10, progress=False)
+    return {"tracks_csv": str(out_dir / "tracks.csv"), "track_rows": outputs.rows, "scans": s["scans"],
+            "unique_tracks": s["counts"]["unique"], "view": str(v["out"]), "view_frames": v["frames"]}
 
 
 def run_demo(out_dir: str | Path, *, seed: int = 0, duration: float = 8.0,
@@ -228,6 +246,7 @@ def run_demo(out_dir: str | Path, *, seed: int = 0, duration: float = 8.0,
     picture = draw_scene(_scene(rec, detections=detections), out_dir / "topdown.png")
     summary = summarise(rec, sim_summary, sim_seconds)
     summary["detection"] = det_summary
+    summary["tracking"] = _track(bag, out_dir)
     summary_json = out_dir / "summary.json"
     summary_json.write_text(json.dumps(summary, indent=2) + "\n")
     text = _text(summary, bag, picture)

@@ -16,7 +16,7 @@ app = typer.Typer(help="Person detection in 2D scans (seeds 000 and 002).", no_a
 @clean_errors
 def dataset(
     inputs: Annotated[list[Path], typer.Argument(help="Recordings (bags, MCAP) to take segments from.")],
-    out: Annotated[Path, typer.Option("--out", "-o", help="Output CSV of features and labels.")],
+    out: Annotated[Path, typer.Option("--out", "-o", help="Output of features and labels: .csv, or .parquet (needs pyarrow).")],
     labels: Annotated[str, typer.Option("--labels", help="truth (simulator /truth/beams), topic (PoseArray positions), perimeter (seed 002's virtual perimeter) or negative.")] = "truth",
     perimeter: Annotated[Optional[str], typer.Option("--perimeter", help="--labels perimeter: polygon 'x1,y1;x2,y2;x3,y3' in the scan frame (m).")] = None,
     outside_negative: Annotated[bool, typer.Option("--outside-negative", help="--labels perimeter: segments wholly outside are negatives.")] = False,
@@ -35,7 +35,7 @@ def dataset(
         SegmentDataset, dataset_from_labels, dataset_from_perimeter, dataset_from_truth, parse_polygon,
     )
     from pomona.people.features import resolve_feature_names
-    from pomona.people.io_csv import write_dataset_csv
+    from pomona.people.io_csv import write_dataset
 
     cfg = load_config(StageConfig, None, overrides or [])
     names = resolve_feature_names(features)
@@ -57,7 +57,7 @@ def dataset(
         else:
             raise ConfigError(f"--labels must be truth, topic, perimeter or negative, not {labels!r}")
     data = SegmentDataset.concat(parts)
-    write_dataset_csv(data, out, cfg.preprocess, cfg.segment)
+    write_dataset(data, out, cfg.preprocess, cfg.segment)
     typer.echo(f"wrote {out}: {len(data)} segments ({int((data.y == 1).sum())} positive"
                + (f", {int((data.y < 0).sum())} unlabelled" if (data.y < 0).any() else "")
                + f") from {len(inputs)} recording(s), {len(names)} features")
@@ -67,9 +67,9 @@ def _load_datasets(paths: list[Path]):
     """Datasets built with the same settings and features, concatenated."""
     from pomona.errors import InputError
     from pomona.people.dataset import SegmentDataset
-    from pomona.people.io_csv import read_dataset_csv
+    from pomona.people.io_csv import read_dataset
 
-    loaded = [read_dataset_csv(p) for p in paths]
+    loaded = [read_dataset(p) for p in paths]
     first, pre, seg = loaded[0]
     for (d, p2, s2), path in zip(loaded[1:], paths[1:]):
         if p2 != pre or s2 != seg or d.feature_names != first.feature_names:
@@ -308,3 +308,31 @@ def track(
     typer.echo(f"wrote {out}: {outputs.rows} track rows from {summary['scans']} scans of {summary['topic']} "
                f"({summary['frame']}); people now {c['present']}, unique {c['unique']}"
                + (f"; {summary['no_pose']} scans without a pose were skipped" if summary["no_pose"] else ""))
+
+
+@app.command()
+@clean_errors
+def view(
+    input: Annotated[Path, typer.Argument(help="A recording with LaserScans.")],
+    model: Annotated[str, typer.Option("--model", "-m", help="Model file, or a shipped model: torso, legs.")],
+    out: Annotated[Optional[Path], typer.Option("--out", "-o", help="view.gif, view.mp4, or a still .png of the last frame.")] = None,
+    scan_topic: Annotated[Optional[str], typer.Option("--scan-topic")] = None,
+    odom_topic: Annotated[Optional[str], typer.Option("--odom-topic", help="nav_msgs/Odometry: track in its frame (moving robot).")] = None,
+    fixed_frame: Annotated[Optional[str], typer.Option("--fixed-frame", help="Track in this TF frame (e.g. odom).")] = None,
+    fps: Annotated[float, typer.Option("--fps", min=0.1)] = 10.0,
+    every: Annotated[int, typer.Option("--every", min=1, help="Draw every k-th scan (all are tracked).")] = 1,
+    max_frames: Annotated[Optional[int], typer.Option("--max-frames", min=1)] = None,
+    live: Annotated[bool, typer.Option("--live", help="Show a window (needs a display).")] = False,
+    config: Annotated[Optional[Path], typer.Option("--config", help="YAML of PeopleTrackerConfig.")] = None,
+    overrides: Annotated[Optional[list[str]], typer.Option("--set")] = None,
+) -> None:
+    """Seed 002's display (§2.4.1, Fig. 26): the scan map, clusters coloured, people boxed with ids, present/total counts."""
+    from pomona.tracking.pipeline import PeopleTracker, load_tracker_config
+    from pomona.viz.trackview import view_recording
+
+    tracker = PeopleTracker(model, load_tracker_config(config, overrides))
+    s = view_recording(input, tracker, out, scan_topic=scan_topic, odom_topic=odom_topic, fixed_frame=fixed_frame,
+                       fps=fps, every=every, max_frames=max_frames, live=live)
+    c = s["counts"]
+    typer.echo(f"{'wrote ' + str(s['out']) if s['out'] else 'showed'} {s['frames']} frames ({s['fps']} frames/s) "
+               f"from {s['scans']} scans of {s['topic']}; people now {c['present']}, total {c['unique']}")

@@ -68,16 +68,17 @@ def read_dataset_csv(path: str | Path) -> tuple[SegmentDataset, PreprocessConfig
         recs = [r[0] for r in body]
         k = len(FIXED) - 1
         arr = np.array([[float(v) for v in r[1:]] for r in body], dtype=np.float64).reshape(-1, k + len(names))
+        # integer columns parsed as integers: epoch nanoseconds do not survive a float64
+        ints = np.array([[int(r[j]) for j in (1, 2, 3, 4, 7)] for r in body], dtype=np.int64).reshape(-1, 5)
     except (ValueError, IndexError) as exc:
         raise InputError(f"bad row in the dataset ({exc})", path=path) from None
     uniq = tuple(dict.fromkeys(recs))
     lookup = {r: i for i, r in enumerate(uniq)}
     rec_idx = np.array([lookup[r] for r in recs], dtype=np.int64)
-    ints = lambda j: arr[:, j].astype(np.int64)  # noqa: E731
-    if arr.size and not np.isin(arr[:, 3], (-1, 0, 1)).all():
+    if ints.size and not np.isin(ints[:, 3], (-1, 0, 1)).all():
         raise InputError("labels must be 1, 0 or -1", path=path)
-    data = SegmentDataset(arr[:, k:], ints(3), names, ints(0), ints(2), rec_idx, uniq, ints(1), arr[:, 4:6], ints(6),
-                          arr[:, 7])
+    data = SegmentDataset(arr[:, k:], ints[:, 3], names, ints[:, 0], ints[:, 2], rec_idx, uniq, ints[:, 1], arr[:, 4:6],
+                          ints[:, 4], arr[:, 7])
     pre = validate(PreprocessConfig, meta.get("preprocess", {}), source=f"{path} preprocess")
     seg = validate(SegmentConfig, meta.get("segment", {}), source=f"{path} segment")
     return data, pre, seg
@@ -92,3 +93,79 @@ def write_detections_csv(rows: list[Detection], path: str | Path) -> Path:
         for d in rows:
             w.writerow((d.stamp_ns, f"{d.x:.4f}", f"{d.y:.4f}", f"{d.score:.6g}"))
     return path
+
+
+def write_dataset_parquet(data: SegmentDataset, path: str | Path, pre: PreprocessConfig, seg: SegmentConfig) -> Path:
+    """Write ``data`` as Parquet (same columns as the CSV; the build settings in the file's metadata).
+
+    Needs ``pyarrow`` (``pip install 'pomona[parquet]'``).
+    """
+    pa, pq = _pyarrow()
+    path = Path(path)
+    meta = {"preprocess": pre.model_dump(), "segment": seg.model_dump(), "features": list(data.feature_names)}
+    cols = {"recording": pa.array([data.recordings[r] for r in data.recording]), "stamp_ns": data.stamp_ns,
+            "scan": data.scan, "segment": data.segment, "label": data.y, "cx": data.centroid[:, 0],
+            "cy": data.centroid[:, 1], "size": data.size, "width": data.width}
+    cols.update({n: data.X[:, j] for j, n in enumerate(data.feature_names)})
+    table = pa.table(cols).replace_schema_metadata({"pomona": MAGIC.strip("# ").strip() + " " + json.dumps(meta)})
+    pq.write_table(table, path)
+    return path
+
+
+def read_dataset_parquet(path: str | Path) -> tuple[SegmentDataset, PreprocessConfig, SegmentConfig]:
+    """Read a dataset written by :func:`write_dataset_parquet`."""
+    from pomona.config import validate
+    from pomona.people.features import resolve_feature_names
+
+    pa, pq = _pyarrow()
+    path = Path(path)
+    try:
+        table = pq.read_table(path)
+    except FileNotFoundError:
+        raise InputError("no such file", path=path) from None
+    except (OSError, pa.ArrowException) as exc:
+        raise InputError(f"cannot read the dataset ({exc})", path=path) from None
+    raw = (table.schema.metadata or {}).get(b"pomona", b"").decode()
+    tag = MAGIC.strip("# ").strip()
+    if not raw.startswith(tag):
+        raise InputError("not a Pomona segment dataset (no 'pomona segments v2' metadata)", path=path)
+    meta = json.loads(raw[len(tag):])
+    names = resolve_feature_names(tuple(meta.get("features", ())))
+    missing = [c for c in FIXED + names if c not in table.column_names]
+    if missing:
+        raise InputError(f"missing columns {missing}", path=path)
+    col = {c: table.column(c).to_numpy(zero_copy_only=False) for c in FIXED + names}
+    recs = [str(r) for r in col["recording"]]
+    uniq = tuple(dict.fromkeys(recs))
+    lookup = {r: i for i, r in enumerate(uniq)}
+    data = SegmentDataset(np.column_stack([col[n].astype(float) for n in names]).reshape(len(recs), len(names)),
+                          col["label"].astype(np.int64), names, col["stamp_ns"].astype(np.int64),
+                          col["segment"].astype(np.int64), np.array([lookup[r] for r in recs], np.int64), uniq,
+                          col["scan"].astype(np.int64), np.column_stack([col["cx"], col["cy"]]).astype(float),
+                          col["size"].astype(np.int64), col["width"].astype(float))
+    pre = validate(PreprocessConfig, meta.get("preprocess", {}), source=f"{path} preprocess")
+    seg = validate(SegmentConfig, meta.get("segment", {}), source=f"{path} segment")
+    return data, pre, seg
+
+
+def write_dataset(data: SegmentDataset, path: str | Path, pre: PreprocessConfig, seg: SegmentConfig) -> Path:
+    """Write a dataset as Parquet (``.parquet``) or CSV (anything else)."""
+    if Path(path).suffix == ".parquet":
+        return write_dataset_parquet(data, path, pre, seg)
+    return write_dataset_csv(data, path, pre, seg)
+
+
+def read_dataset(path: str | Path) -> tuple[SegmentDataset, PreprocessConfig, SegmentConfig]:
+    """Read a dataset written by :func:`write_dataset` (by suffix)."""
+    if Path(path).suffix == ".parquet":
+        return read_dataset_parquet(path)
+    return read_dataset_csv(path)
+
+
+def _pyarrow():
+    try:
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+    except ImportError:
+        raise InputError("Parquet needs pyarrow: pip install 'pomona[parquet]' (or write a .csv)") from None
+    return pa, pq

@@ -254,6 +254,8 @@ class Evaluation:
     preds: np.ndarray
     rows: np.ndarray
     report: dict[str, Any]
+    unlabelled_rows: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    unlabelled_scores: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
 
 def summarise(y: np.ndarray, score: np.ndarray, pred: np.ndarray) -> dict[str, Any]:
@@ -275,12 +277,14 @@ def cross_validate(data: SegmentDataset, names: tuple[str, ...], params: TrainPa
     temporal stage never sees a training segment; rows labelled −1 are context,
     not scored in the metrics.
     """
-    ys, ss, ps, rs, reports = [], [], [], [], []
+    ys, ss, ps, rs, reports, urs, uss = [], [], [], [], [], [], []
     pairs = folds if folds is not None else split_indices(data, split, params.seed)
     for k, (tr, te) in enumerate(pairs):
         model = train_model(data, names, params, pre, seg, rows=tr)
         lab = data.y[te] >= 0
-        s = model.score_dataset(data.subset(te))[lab]
+        s_all = model.score_dataset(data.subset(te))
+        urs.append(te[~lab]), uss.append(s_all[~lab])
+        s = s_all[lab]
         te = te[lab]
         p = (s >= model.threshold).astype(np.int64)
         fold = summarise(data.y[te], s, p)
@@ -295,4 +299,4 @@ def cross_validate(data: SegmentDataset, names: tuple[str, ...], params: TrainPa
     y, s, p, r = (np.concatenate(v) for v in (ys, ss, ps, rs))
     report = {"split": split if folds is None else "custom", "features": list(names), "classifier": params.classifier,
               "temporal": params.temporal is not None, "pooled": summarise(y, s, p), "folds": reports}
-    return Evaluation(y, s, p, r, report)
+    return Evaluation(y, s, p, r, report, np.concatenate(urs), np.concatenate(uss))
