@@ -101,3 +101,19 @@ def test_large_group_falls_back_to_greedy():
     out = pair_legs(legs, unpaired="drop")
     assert out.shape == (7, 3)
     assert np.array_equal(out, pair_legs(legs, method="greedy", unpaired="drop"))
+
+
+def test_components_equal_scipys_on_random_graphs():
+    from scipy.sparse.csgraph import connected_components
+
+    from pomona.tracking.legs import _components
+
+    rng = np.random.default_rng(5)
+    for n in (1, 2, 3, 7, 15):
+        for _ in range(20):
+            a = rng.uniform(size=(n, n)) < 0.15
+            a = a | a.T
+            ours = _components(a)
+            _, ref = connected_components(a, directed=False)
+            # the same partition: labels map one to one
+            assert len(set(zip(ours.tolist(), ref.tolist()))) == len(set(ref.tolist())) == len(set(ours.tolist()))

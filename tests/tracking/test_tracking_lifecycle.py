@@ -65,7 +65,7 @@ def test_deletion_after_coast_time_in_seconds_at_any_scan_rate(hz):
     """Confirmed at 3 hits, then no detections: deleted at the first scan more than 2 s after the last hit."""
     dt = S // hz
     t = _table_with_one_track()
-    rules = LifecycleRules(3, 5, 2.0)
+    rules = LifecycleRules(3, 5, 2.0, "fixed")
     k, last_hit = 0, None
     while len(t):
         k += 1
@@ -78,7 +78,7 @@ def test_deletion_after_coast_time_in_seconds_at_any_scan_rate(hz):
 
 
 def test_tracker_deletes_after_coast_time_and_keeps_through_shorter_gaps():
-    tr = Tracker(TrackerConfig(max_coast_s=1.0))
+    tr = Tracker(TrackerConfig(max_coast_s=1.0, coast_limit="fixed"))
     dt = S // 20
     for k in range(5):
         tr.update(k * dt, [[1.0, 1.0]])
@@ -111,3 +111,23 @@ def test_ids_are_never_reused_after_deletion_or_reset():
     assert sorted(firsts) == list(range(1, len(firsts) + 1))
     assert len(firsts) == 6  # 2 ids per burst of detections × 3 bursts
     assert tr.next_id == 7
+
+
+@pytest.mark.parametrize("hz", [10, 40])
+def test_age_limited_coast(hz):
+    """coast_limit="age": a young confirmed track coasts only as long as it had lived; an old one the full max_coast_s."""
+    dt = S // hz
+    for hits, expect_s in ((3, 2 / hz), (5 * hz, 2.0)):
+        t = _table_with_one_track()
+        rules = LifecycleRules(3, 5, 2.0, "age")
+        k, last_hit = 0, None
+        while len(t):
+            k += 1
+            hit = k <= hits
+            if hit:
+                last_hit = k * dt
+            t.keep(rules.step(t, np.array([hit]), k * dt))
+        lived = hits * dt  # born at stamp 0, last hit at hits · dt
+        assert min(lived, 2 * S) < k * dt - last_hit <= min(lived, 2 * S) + dt, (hits, expect_s)
+    with pytest.raises(ValueError, match="coast_limit"):
+        LifecycleRules(3, 5, 2.0, "never")

@@ -117,7 +117,7 @@ def test_backward_clock_jump_bag_loop_resets():
 
 
 def test_gap_shorter_than_max_dt_predicts_across_it():
-    tr = Tracker(TrackerConfig(max_coast_s=5.0))
+    tr = Tracker(TrackerConfig(max_coast_s=5.0, coast_limit="fixed"))
     for k in range(10):
         tr.update(k * DT, [[1.2 * k / 15, 0.0]])
     (t,) = tr.update(9 * DT + 3 * S, np.zeros((0, 2)))  # 3 s of silence: coast, no reset

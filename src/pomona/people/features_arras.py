@@ -89,6 +89,12 @@ Units: metres, m², m⁻¹, radians. Non-finite points raise :class:`InputError`
 Everything is computed over the whole scan at once with per-point arrays, segment
 labels and ``np.add.reduceat``; points are shifted to their segment's first point
 before any sum of squares, so results keep their precision far from the sensor.
+A scan's ~1,000 points make each numpy call cost about a microsecond, so the
+quantities the torso features also need (steps, chords, triangles) come from one
+shared :class:`~pomona.people.segment_arrays.SegmentArrays`, coordinates travel in
+pairs of rows, and masks are applied by multiplication where the values are finite;
+the numbers are those of the straightforward per-column code, bit for bit
+(``tests/people/test_fast_equals_reference.py``).
 """
 
 from __future__ import annotations
@@ -96,6 +102,7 @@ from __future__ import annotations
 import numpy as np
 
 from pomona.errors import InputError
+from pomona.people.segment_arrays import SegmentArrays
 from pomona.types import Segments
 
 ARRAS_FEATURES: tuple[str, ...] = (
@@ -122,140 +129,204 @@ COLLINEAR_TOL_M: float = 1e-9
 """A segment whose rms distance from its fitted line is at most this (m) is straight."""
 
 
-def _sorted_within(values: np.ndarray, starts: np.ndarray, labels: np.ndarray) -> np.ndarray:
-    """``values`` sorted within each segment (segments stay in place), with one flat ``np.sort``.
+def _medians_within(values: np.ndarray, a: SegmentArrays) -> np.ndarray:
+    """Median of each row of ``values`` ``(k, N)`` within each segment ``(k, m)`` (the mean of the middle two for even n).
 
-    Each value is mapped into ``[j, j + ½]`` for its segment ``j`` (shifted by the segment
-    minimum, scaled by its span), so sorting the keys sorts within segments only;
-    mapping back loses at most ``~(M + 1) · 1e-16`` of a segment's span (M segments).
+    The rows are sorted within segments with one flat sort each: every value is mapped
+    into ``[j, j + ½]`` for its segment ``j`` (shifted by the segment minimum, scaled by
+    its span), so sorting the keys sorts within segments only; the middle keys are mapped
+    back, losing at most ``~(j + 1) · 1e-16`` of the segment's span. ``a.sort_groups``
+    (point ranges sorted separately, with labels local to each group) makes a batch of
+    scans give exactly the numbers of one scan at a time.
     """
-    lo = np.minimum.reduceat(values, starts)
-    span = np.maximum.reduceat(values, starts) - lo
-    scale = np.where(span > 0.0, 2.0 * span, 1.0)[labels]
-    keys = np.sort(labels + (values - lo[labels]) / scale)
-    return lo[labels] + (keys - labels) * scale
+    labels, starts, sizes = a.sort_labels, a.starts, a.sizes
+    lo = np.minimum.reduceat(values, starts, axis=1)
+    span = np.maximum.reduceat(values, starts, axis=1) - lo
+    scale = 2.0 * span
+    spread = span > 0.0
+    if np.count_nonzero(spread) < spread.size:
+        scale[~spread] = 1.0
+    per_point = np.concatenate((lo, scale)).take(a.lab, axis=1)
+    k = len(values)
+    keys = values - per_point[:k]
+    keys /= per_point[k:]
+    keys += labels
+    if a.sort_groups is None:
+        keys.sort(axis=1)
+    else:
+        for g0, g1 in a.sort_groups:
+            keys[:, g0:g1].sort(axis=1)
+    lab_seg = labels[starts]
+    lower = keys.take(starts + (sizes - 1) // 2, axis=1)  # the middle one or two keys
+    upper = keys.take(starts + sizes // 2, axis=1)
+    lower -= lab_seg
+    lower *= scale
+    lower += lo
+    upper -= lab_seg
+    upper *= scale
+    upper += lo
+    lower += upper
+    lower *= 0.5
+    return lower
 
 
-def arras_features(seg: Segments) -> np.ndarray:
+def arras_features(seg: Segments, arrays: SegmentArrays | None = None) -> np.ndarray:
     """The fourteen seed-002 / Arras features ``(len(seg), 14)`` in :data:`ARRAS_FEATURES` order.
 
     Vectorised over all segments of the scan (no loop over segments or points); the
     definitions, including those for 1- and 2-point and collinear segments, are in the
     module docstring. Raises :class:`~pomona.errors.InputError` if a point is not finite.
+    ``arrays`` are the segments' :class:`~pomona.people.segment_arrays.SegmentArrays`
+    when the caller has them already (they are shared with the torso features).
     """
     m = len(seg)
-    out = np.zeros((m, len(ARRAS_FEATURES)))
     if m == 0:
-        return out
+        return np.zeros((0, len(ARRAS_FEATURES)))
     p = seg.points
     if not np.isfinite(p).all():
         bad = int(np.flatnonzero(~np.isfinite(p).all(axis=1))[0])
         raise InputError(f"arras_features: point {bad} (beam {int(seg.beams[bad])}) is not finite: {p[bad].tolist()}")
-    starts = seg.starts
-    N = p.shape[0]
-    stops = np.append(starts[1:], N)
-    sizes = stops - starts
-    n = sizes.astype(np.float64)
-    lab = np.repeat(np.arange(m), sizes)
-    x, y = np.ascontiguousarray(p[:, 0]), np.ascontiguousarray(p[:, 1])
+    a = SegmentArrays(seg) if arrays is None else arrays
+    starts, sizes, n, lab, N = a.starts, a.sizes, a.n, a.lab, a.N
+    out = np.empty((len(ARRAS_FEATURES), m))  # one row per feature, transposed at the end
+    few = sizes < 3  # no interior point
+    den1, den2 = np.maximum(n - 1.0, 1.0), np.maximum(n - 2.0, 1.0)  # steps, interior points (sums are 0 at 0)
 
-    def ssum(v: np.ndarray) -> np.ndarray:
-        return np.add.reduceat(v, starts)
-
-    def per(v: np.ndarray, count: np.ndarray, empty: float = 0.0) -> np.ndarray:
-        return np.divide(v, count, out=np.full(m, empty), where=count > 0)
-
-    # -- points relative to their segment's first point, then to the centroid
-    x1, y1, xn, yn = x[starts], y[starts], x[stops - 1], y[stops - 1]
-    lx, ly = x - x1[lab], y - y1[lab]
-    clx, cly = ssum(lx) / n, ssum(ly) / n
-    qx, qy = lx - clx[lab], ly - cly[lab]
-    cx, cy = x1 + clx, y1 + cly  # centroid
-    zq = qx * qx + qy * qy
-    mean_zq = ssum(zq) / n
+    # -- points relative to their segment's first point (rel), then to the centroid (q)
+    rel = a.rel
+    cl = np.add.reduceat(rel, starts, axis=1)
+    cl /= n
+    q = rel - cl.take(lab, axis=1)
+    qx, qy = q[0], q[1]
+    c = a.first + cl  # centroid
+    sq = np.empty((4, N))  # qx², qy², qx qy, |q|²
+    np.multiply(q, q, out=sq[:2])
+    np.multiply(qx, qy, out=sq[2])
+    zq = np.add(sq[0], sq[1], out=sq[3])
+    sums = np.add.reduceat(sq, starts, axis=1)  # Σ qx², Σ qy², Σ qx qy, Σ |q|²
+    mean_zq = sums[3] / n
 
     # 1-3: size, spread about the centroid and about the median (in range / cross-range)
-    out[:, 0] = n
-    out[:, 1] = np.sqrt(mean_zq)
-    rng = np.sqrt(cx * cx + cy * cy)
-    cb = np.divide(cx, rng, out=np.ones(m), where=rng > 0)[lab]
-    sb = np.divide(cy, rng, out=np.zeros(m), where=rng > 0)[lab]
-    rad, crs = lx * cb + ly * sb, ly * cb - lx * sb
-    lo, hi = starts + (sizes - 1) // 2, starts + sizes // 2
-    rs, cs = _sorted_within(rad, starts, lab), _sorted_within(crs, starts, lab)
-    mr, mc = 0.5 * (rs[lo] + rs[hi]), 0.5 * (cs[lo] + cs[hi])
-    er, ec = rad - mr[lab], crs - mc[lab]
-    out[:, 2] = ssum(np.sqrt(er * er + ec * ec)) / n
+    out[0] = n
+    np.sqrt(mean_zq, out=out[1])
+    cc = c * c
+    rng = np.sqrt(cc[0] + cc[1], out=out[12])
+    if np.count_nonzero(rng > 0) == m:
+        bearing = c / rng
+    else:
+        bearing = np.zeros((2, m))
+        bearing[0] = 1.0
+        np.divide(c, rng, out=bearing, where=rng > 0)
+    bl = bearing.take(lab, axis=1)  # (cos, sin) of the centroid's bearing
+    lc, ls = rel * bl, rel[::-1] * bl  # (lx cb, ly sb), (ly cb, lx sb)
+    rc = np.empty((2, N))  # range and cross-range about p_1
+    np.add(lc[0], lc[1], out=rc[0])
+    np.subtract(ls[0], ls[1], out=rc[1])
+    e = rc - _medians_within(rc, a).take(lab, axis=1)
+    e *= e
+    dev = np.sqrt(e[0] + e[1])
+    np.divide(np.add.reduceat(dev, starts), n, out=out[2])
 
     # 4: width
-    chx, chy = xn - x1, yn - y1
-    out[:, 3] = np.sqrt(chx * chx + chy * chy)
+    out[3] = a.width
 
     # 5: linearity from the principal axes of the scatter
-    sxx, sxy, syy = ssum(qx * qx), ssum(qx * qy), ssum(qy * qy)
-    theta = 0.5 * np.arctan2(2.0 * sxy, sxx - syy)
-    c1, s1 = np.cos(theta), np.sin(theta)
-    c1l, s1l = c1[lab], s1[lab]
-    t = qx * c1l + qy * s1l  # along e1
-    w = qy * c1l - qx * s1l  # along e2
-    lam1, lam2 = ssum(t * t), ssum(w * w)
-    out[:, 4] = lam2
+    theta = 0.5 * np.arctan2(2.0 * sums[2], sums[0] - sums[1])
+    cs = np.empty((2, m))  # cos θ, sin θ
+    np.cos(theta, out=cs[0])
+    np.sin(theta, out=cs[1])
+    csl = cs.take(lab, axis=1)
+    qa, qb = q * csl, q[::-1] * csl  # (qx c, qy s), (qy c, qx s)
+    tw = np.empty((4, N))  # t, w (along e1, e2), then t², w² and zq t, zq w
+    np.add(qa[0], qa[1], out=tw[0])
+    np.subtract(qb[0], qb[1], out=tw[1])
+    np.multiply(zq, tw[:2], out=tw[2:])
+    np.multiply(tw[:2], tw[:2], out=tw[:2])
+    sums = np.add.reduceat(tw, starts, axis=1)  # λ1 = Σ t², λ2 = Σ w², Σ zq t, Σ zq w
+    lam1, lam2, g1, g2 = sums[0], sums[1], sums[2], sums[3]
+    out[4] = lam2
 
     # 6-7: Kasa circle fit with the normal offset clamped
-    g1, g2 = 0.5 * ssum(zq * t), 0.5 * ssum(zq * w)
-    d1 = per(g1, lam1)
+    sums[2:] *= 0.5
+    d1 = np.divide(g1, lam1, out=np.zeros(m), where=lam1 > 0)
     straight = (sizes <= 2) | (lam2 <= n * COLLINEAR_TOL_M**2)
     free = ~straight & (np.abs(g2) < MAX_RADIUS_M * lam2)
-    d2 = np.where(g2 < 0.0, -MAX_RADIUS_M, MAX_RADIUS_M)
+    d2 = np.copysign(MAX_RADIUS_M, g2)  # (g2 = -0 is straight or free, below)
     d2[straight] = MAX_RADIUS_M
-    d2[free] = g2[free] / lam2[free]
-    radius = np.sqrt(mean_zq + d1 * d1 + d2 * d2)
-    dx, dy = d1 * c1 - d2 * s1, d1 * s1 + d2 * c1  # offset of the centre from the centroid
-    dxl, dyl = dx[lab], dy[lab]
-    ex, ey = qx - dxl, qy - dyl
-    resid = (zq - 2.0 * (qx * dxl + qy * dyl) - mean_zq[lab]) / (np.sqrt(ex * ex + ey * ey) + radius[lab])
-    out[:, 5] = ssum(resid * resid)
-    out[:, 6] = radius
+    np.divide(g2, lam2, out=d2, where=free)
+    centre = np.empty((4, m))  # offset of the centre from the centroid (x, y), mean |q|², R
+    d1cs, d2cs = d1 * cs, d2 * cs
+    np.subtract(d1cs[0], d2cs[1], out=centre[0])  # d1 c1 - d2 s1
+    np.add(d1cs[1], d2cs[0], out=centre[1])  # d1 s1 + d2 c1
+    centre[2] = mean_zq
+    radius = np.sqrt(mean_zq + d1 * d1 + d2 * d2, out=centre[3])
+    out[6] = radius
+    cpt = centre.take(lab, axis=1)
+    qd = q * cpt[:2]
+    resid = qd[0] + qd[1]
+    resid *= -2.0
+    resid += zq  # zq - 2 (q · d)
+    resid -= cpt[2]
+    ex = q - cpt[:2]
+    ex *= ex
+    den = np.add(ex[0], ex[1], out=ex[0])
+    np.sqrt(den, out=den)
+    den += cpt[3]
+    resid /= den
+    resid *= resid
+    out[5] = np.add.reduceat(resid, starts)
 
     # 8: boundary regularity over the consecutive distances within a segment
-    vx, vy = x[1:] - x[:-1], y[1:] - y[:-1]  # v_i = p_{i+1} - p_i for i < N - 1
-    inside = lab[1:] == lab[:-1]
+    inside, dist = a.inside, a.step
     lab_step = lab[:-1]
-    dist = np.sqrt(vx * vx + vy * vy)
-    n_steps = n - 1.0
-    mean_step = per(np.bincount(lab_step, np.where(inside, dist, 0.0), m), n_steps)
-    dev = np.where(inside, dist - mean_step[lab_step], 0.0)
-    out[:, 7] = np.sqrt(per(np.bincount(lab_step, dev * dev, m), n_steps))
+    mean_step = a.step_sum / den1
+    dev = dist - mean_step[lab_step]
+    dev *= inside
+    dev *= dev
+    np.sqrt(np.bincount(lab_step, dev, m) / den1, out=out[7])
 
     # 9-12: quantities at the interior points 1 … N-2 (of the flat array)
-    n_int = np.maximum(n - 2.0, 0.0)
-    interior = inside[:-1] & inside[1:]
-    lab_int = lab[1:-1]
-    ux, uy, vx, vy = vx[:-1], vy[:-1], vx[1:], vy[1:]
-    wx, wy = x[2:] - x[:-2], y[2:] - y[:-2]
-    cr = np.abs(ux * vy - uy * vx)
-    nu, nv = dist[:-1], dist[1:]
-    prod = nu * nv * np.sqrt(wx * wx + wy * wy)
-    kappa = np.divide(2.0 * cr, prod, out=np.zeros(max(N - 2, 0)), where=interior & (prod > 0.0))
-    beta = np.where(interior & (nu > 0.0) & (nv > 0.0), np.arctan2(cr, ux * vx + uy * vy), 0.0)
-    out[:, 8] = per(np.bincount(lab_int, kappa, m), n_int)
-    out[:, 9] = per(np.bincount(lab_int, beta, m), n_int)
+    interior, lab_int = a.interior, a.lab_int
+    u, v = a.steps[:, :-1], a.steps[:, 1:]
+    uv = u * v[::-1]  # (ux vy, uy vx)
+    cr = np.abs(uv[0] - uv[1])
+    uv = u * v
+    dot = uv[0] + uv[1]
+    prod = a.tri
+    with np.errstate(divide="ignore", invalid="ignore"):
+        kappa = np.where(interior & (prod > 0.0), 2.0 * cr / prod, 0.0)
+    moved = dist > 0.0
+    beta = np.arctan2(cr, dot)
+    beta *= interior & moved[:-1] & moved[1:]
+    np.divide(np.bincount(lab_int, kappa, m), den2, out=out[8])
+    np.divide(np.bincount(lab_int, beta, m), den2, out=out[9])
 
-    xm, ym = x[1:-1], y[1:-1]
-    ax, ay = x1[lab_int] - xm, y1[lab_int] - ym
-    bx, by = xn[lab_int] - xm, yn[lab_int] - ym
-    alpha = np.arctan2(np.abs(ax * by - ay * bx), ax * bx + ay * by)
-    alpha = np.where(((ax != 0.0) | (ay != 0.0)) & ((bx != 0.0) | (by != 0.0)), alpha, np.pi)
-    side_pt = chy[lab_int] * ax - chx[lab_int] * ay  # (p_n - p_1) × (p_i - p_1)
-    side_sensor = chy * x1 - chx * y1  # (p_n - p_1) × (0 - p_1)
-    alpha = np.where(side_pt * side_sensor[lab_int] < 0.0, 2.0 * np.pi - alpha, alpha)
-    alpha = np.where(interior, alpha, 0.0)
-    iav = per(np.bincount(lab_int, alpha, m), n_int, np.pi)
-    adev = np.where(interior, alpha - iav[lab_int], 0.0)
-    out[:, 10] = iav
-    out[:, 11] = np.sqrt(per(np.bincount(lab_int, adev * adev, m), n_int))
+    pm = a.P[:, 1:-1]
+    ab = a.first_pt[:, 1:-1] - pm  # a = p_1 - p_i
+    bb = a.last.take(lab_int, axis=1)
+    bb -= pm  # b = p_n - p_i
+    prod_ab = ab * bb[::-1]  # (ax by, ay bx)
+    cross_ab = np.abs(prod_ab[0] - prod_ab[1])
+    prod_ab = ab * bb
+    alpha = np.arctan2(cross_ab, prod_ab[0] + prod_ab[1])
+    # α = π where a or b is the zero vector; then a × b = 0, so only look there
+    maybe = (cross_ab == 0.0) & interior
+    if np.count_nonzero(maybe):
+        i = np.flatnonzero(maybe)
+        zero = ((ab[0, i] == 0.0) & (ab[1, i] == 0.0)) | ((bb[0, i] == 0.0) & (bb[1, i] == 0.0))
+        alpha[i[zero]] = np.pi
+    sensor = a.chord[::-1] * a.first  # (chy x1, chx y1)
+    flip = a.side[1:-1] * (sensor[0] - sensor[1])[lab_int]  # (p_n - p_1) × (p_i - p_1) times × (0 - p_1)
+    alpha = np.where(flip < 0.0, 2.0 * np.pi - alpha, alpha)  # the other side of the chord from the sensor
+    alpha *= interior
+    iav = np.divide(np.bincount(lab_int, alpha, m), den2, out=out[10])
+    if np.count_nonzero(few):
+        iav[few] = np.pi
+    dev = alpha - iav[lab_int]
+    dev *= interior
+    dev *= dev
+    np.sqrt(np.bincount(lab_int, dev, m) / den2, out=out[11])
 
     # 13-14: range of the centroid, and per point
-    out[:, 12] = rng
-    out[:, 13] = rng / n
-    return out
+    np.divide(rng, n, out=out[13])
+    return np.ascontiguousarray(out.T)

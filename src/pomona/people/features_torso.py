@@ -20,12 +20,18 @@ For a segment of points ``p_1 … p_n`` (beam order):
 Degenerate segments: one point → G = W = D = k̄ = 0, θ = π, W/G = 1; two points
 → D = k̄ = 0, θ = π, W/G = 1 (a straight segment). All values are finite.
 Units: metres, m⁻¹ and radians (the seed's tables use mm and degrees).
+
+The per-point arrays (steps, chords, signed distances from the chord, triangles)
+come from :class:`~pomona.people.segment_arrays.SegmentArrays`, shared with the
+Arras features; the numbers are those of the straightforward code, bit for bit
+(``tests/people/test_fast_equals_reference.py``).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from pomona.people.segment_arrays import SegmentArrays
 from pomona.types import Segments
 
 TORSO_FEATURES: tuple[str, ...] = ("girth", "width", "depth", "curvature", "angle", "width_girth")
@@ -36,57 +42,59 @@ def _segment_max_index(values: np.ndarray, starts: np.ndarray, seg_of_point: np.
     """Index (into the flat arrays) of the first maximum of ``values`` within each segment."""
     seg_max = np.maximum.reduceat(values, starts)
     idx = np.flatnonzero(values >= seg_max[seg_of_point])
-    # the first hit of each segment: where the segment label changes along idx
-    keep = np.r_[True, seg_of_point[idx[1:]] != seg_of_point[idx[:-1]]]
-    return idx[keep]
+    return idx[np.searchsorted(idx, starts)]  # the first hit at or after each segment's start
 
 
-def torso_features(seg: Segments) -> np.ndarray:
-    """The six seed-000 features ``(len(seg), 6)`` in :data:`TORSO_FEATURES` order."""
+def torso_features(seg: Segments, arrays: SegmentArrays | None = None) -> np.ndarray:
+    """The six seed-000 features ``(len(seg), 6)`` in :data:`TORSO_FEATURES` order.
+
+    ``arrays`` are the segments' :class:`~pomona.people.segment_arrays.SegmentArrays`
+    when the caller has them already (they are shared with the Arras features).
+    """
     m = len(seg)
     if m == 0:
         return np.zeros((0, len(TORSO_FEATURES)))
-    p = seg.points
-    starts, stops, sizes = seg.starts, seg.stops, seg.sizes
-    lab = seg.labels()
-    first, last = p[starts], p[stops - 1]
+    a = SegmentArrays(seg) if arrays is None else arrays
+    out = np.empty((len(TORSO_FEATURES), m))  # one row per feature, transposed at the end
 
-    # girth: consecutive distances within segments (the step into the next segment is masked)
-    step = np.linalg.norm(np.diff(p, axis=0), axis=1)
-    same = lab[1:] == lab[:-1]
-    girth = np.bincount(lab[1:][same], weights=step[same], minlength=m)
+    # girth: consecutive distances within segments (eq. 4); width: the chord (eq. 5)
+    girth = out[0] = a.step_sum
+    width = out[1] = a.width
 
-    chord = last - first
-    width = np.linalg.norm(chord, axis=1)
+    # depth: distance of each point from its segment's chord (0 where the chord is a point), eq. 6
+    cross = np.abs(a.side)
+    if np.count_nonzero(width > 1e-12) == m:
+        dist = cross / width[a.lab]
+    else:
+        w = width[a.lab]
+        dist = np.divide(cross, w, out=np.zeros_like(cross), where=w > 1e-12)
+    far = _segment_max_index(dist, a.starts, a.lab)
+    out[2] = dist[far]
 
-    # depth: distance of each point from its segment's chord (0 where the chord is a point)
-    c = chord[lab]
-    w = width[lab]
-    rel = p - first[lab]
-    cross = np.abs(c[:, 0] * rel[:, 1] - c[:, 1] * rel[:, 0])
-    dist = np.divide(cross, w, out=np.zeros_like(cross), where=w > 1e-12)
-    far = _segment_max_index(dist, starts, lab)
-    depth = dist[far]
+    # curvature: circumcircle curvature 4A/(abc) at every interior point, eq. 7 (mean reading)
+    if a.N >= 3:
+        ux, uy = a.vx[:-1], a.vy[:-1]
+        area2 = np.abs(ux * a.wy - uy * a.wx)
+        prod = a.tri
+        with np.errstate(divide="ignore", invalid="ignore"):
+            k = np.where(a.interior & (prod > 1e-15), 2.0 * area2 / prod, 0.0)  # 4A = 2·|cross|
+        curv_sum = np.bincount(a.lab_int, k, m)
+    else:
+        curv_sum = np.zeros(m)
+    n_inner = np.maximum(a.sizes - 2, 0)
+    np.divide(curv_sum, n_inner, out=out[3], where=n_inner > 0)
+    out[3][n_inner <= 0] = 0.0
 
-    # curvature: circumcircle curvature 4A/(abc) at every interior point
-    curv_sum = np.zeros(m)
-    if len(p) >= 3:  # (bincount: much faster than np.add.at)
-        a, b, cc = p[:-2], p[1:-1], p[2:]
-        inner = (lab[:-2] == lab[1:-1]) & (lab[1:-1] == lab[2:])
-        area2 = np.abs((b[:, 0] - a[:, 0]) * (cc[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (cc[:, 0] - a[:, 0]))
-        prod = np.linalg.norm(b - a, axis=1) * np.linalg.norm(cc - b, axis=1) * np.linalg.norm(cc - a, axis=1)
-        k = np.divide(2.0 * area2, prod, out=np.zeros_like(area2), where=prod > 1e-15)  # 4A = 2·|cross|
-        curv_sum = np.bincount(lab[1:-1][inner], weights=k[inner], minlength=m)
-    n_inner = np.maximum(sizes - 2, 0)
-    curvature = np.divide(curv_sum, n_inner, out=np.zeros(m), where=n_inner > 0)
-
-    # angle at the farthest point between the lines to the first and last point
-    pf = p[far]
-    u, v = first - pf, last - pf
-    nu, nv = np.linalg.norm(u, axis=1), np.linalg.norm(v, axis=1)
+    # angle at the farthest point between the lines to the first and last point (eq. 8, as its text reads)
+    xf, yf = a.x[far], a.y[far]
+    ux, uy = a.x1 - xf, a.y1 - yf
+    vx, vy = a.xn - xf, a.yn - yf
+    nu, nv = np.sqrt(ux * ux + uy * uy), np.sqrt(vx * vx + vy * vy)
     ok = (nu > 1e-12) & (nv > 1e-12)
-    cosang = np.divide(np.sum(u * v, axis=1), nu * nv, out=np.full(m, -1.0), where=ok)
-    angle = np.arccos(np.clip(cosang, -1.0, 1.0))
+    cosang = np.divide(ux * vx + uy * vy, nu * nv, out=np.full(m, -1.0), where=ok)
+    np.arccos(np.clip(cosang, -1.0, 1.0), out=out[4])
 
-    width_girth = np.divide(width, girth, out=np.ones(m), where=girth > 1e-12)
-    return np.column_stack((girth, width, depth, curvature, angle, width_girth))
+    long = girth > 1e-12
+    np.divide(width, girth, out=out[5], where=long)  # W/G
+    out[5][~long] = 1.0
+    return np.ascontiguousarray(out.T)

@@ -7,11 +7,21 @@ all trees and all segments advance one level per numpy step, so a scan's few
 segments cost microseconds instead of scikit-learn's per-call overhead of
 several milliseconds (seed 002 ran 20 trees; ``predict_proba`` with 100 trees
 took 10–12 ms per scan here).
+
+With ~12 segments × 20 trees the traversal is pure per-call overhead, so each level
+is four ``take``s, a comparison and two additions on one flat state array: the
+children of node ``i`` are stored at ``2i`` (right: ``x > threshold``, or NaN) and
+``2i + 1`` (left), the state is ``2 × node``, and a leaf's children are the leaf
+itself, so the state simply advances to the child at ``2i + (x ≤ threshold)`` — no
+masks, no ``where``, no test for the end (the probabilities are those of the
+level-by-level traversal, bit for bit). The tables are built on the first call;
+the arrays of a forest are not to be changed after it.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -58,23 +68,41 @@ class ForestArrays:
                    np.concatenate(prob).astype(np.float64), np.asarray(roots, np.int64), depth,
                    int(forest.n_features_in_))
 
+    @cached_property
+    def _flat(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Traversal tables indexed by ``2 × node (+ 1)``: children (as ``2 × child``), feature, threshold; roots."""
+        n = self.left.size
+        leaf = self.left < 0
+        node = np.arange(n, dtype=np.intp)
+        child = np.empty(2 * n, np.intp)
+        child[0::2] = 2 * np.where(leaf, node, self.right)  # x > threshold (or NaN): right
+        child[1::2] = 2 * np.where(leaf, node, self.left)  # x <= threshold: left
+        feature = np.repeat(np.where(leaf, 0, self.feature).astype(np.intp), 2)
+        threshold = np.repeat(np.asarray(self.threshold, np.float64), 2)
+        return child, feature, threshold, 2 * self.roots.astype(np.intp)
+
     def predict_proba(self, X: np.ndarray) -> np.ndarray:
-        """Mean over trees of the leaf probability of the positive class, for each row of ``X``."""
+        """Mean over trees of the leaf probability of the positive class, for each row of ``X``.
+
+        Row ``r`` goes left at a node when ``X[r, feature] <= threshold`` (as scikit-learn).
+        """
         X = np.atleast_2d(np.asarray(X, float))
         if X.shape[1] != self.n_features:
             raise ModelError(f"the forest expects {self.n_features} features, got {X.shape[1]}")
-        if X.shape[0] == 0:
+        rows = X.shape[0]
+        if rows == 0:
             return np.zeros(0)
-        node = np.broadcast_to(self.roots[:, None], (self.roots.size, X.shape[0])).copy()
-        rows = np.arange(X.shape[0])[None, :]
+        child, feature, threshold, roots = self._flat
+        values = X.ravel()
+        first = np.arange(0, rows * self.n_features, self.n_features, dtype=np.intp)  # row r's first value
+        offset = np.broadcast_to(first, (roots.size, rows)).ravel()
+        state = np.repeat(roots, rows)  # 2 × node of every (tree, row), tree-major
         for _ in range(self.depth):
-            lft = self.left[node]
-            inner = lft >= 0
-            if not inner.any():
-                break
-            go_left = X[rows, self.feature[node]] <= self.threshold[node]
-            node = np.where(inner, np.where(go_left, lft, self.right[node]), node)
-        return self.prob[node].mean(axis=0)
+            f = feature.take(state)
+            f += offset
+            state += values.take(f) <= threshold.take(state)
+            state = child.take(state)
+        return self.prob.take(state >> 1).reshape(roots.size, rows).mean(axis=0)
 
     def to_arrays(self) -> dict[str, np.ndarray]:
         """The forest as named arrays for a model file."""

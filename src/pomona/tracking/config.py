@@ -12,15 +12,20 @@ Defaults and where they come from:
 * ``confirm_hits = 3`` of ``confirm_window = 5``: the classic M/N rule; one to two
   spurious detections never make a person.
 * ``max_coast_s = 2.0`` s: long enough to bridge an occlusion by a passer-by (~1 s),
-  short enough that a person who left does not linger.
+  short enough that a person who left does not linger; ``coast_limit = "age"``: a
+  track coasts no longer than it had lived (see :mod:`pomona.tracking.lifecycle`).
 * ``max_dt_s = 5.0`` s, ``backward_reset_s = 1.0`` s: see :mod:`pomona.tracking.timing`.
   A bag replayed in a loop jumps back by its length, message reordering by far less
   than a second.
-* ``birth_min_score = 0``, ``birth_exclusion = 0`` (both off): every unassigned
-  detection starts a tentative track. Raise the first to keep low-score detections
-  (e.g. single legs from :func:`~pomona.tracking.legs.pair_legs`) from starting
-  tracks; set the second (~0.3 m) when a detector splits one person into two nearby
-  detections.
+* ``birth_min_score = 0``: every unassigned detection may start a tentative track;
+  raise it to keep low-score detections (e.g. single legs from
+  :func:`~pomona.tracking.legs.pair_legs`) from starting tracks.
+* ``birth_exclusion = 0.3`` m: no new track within 0.3 m of a live one. Detectors
+  split one person into two nearby segments (half of the torso model's false
+  detections in citrus-following lie ≈ 0.25 m from the worker); without the rule each
+  split starts a duplicate track. With it, MOTA rose from 0.54 to 0.63 in the kitchen
+  and from −0.51 to −0.18 in citrus, unchanged on the real bags
+  (``benchmarks/bench_tracking.py``). Set 0 to turn it off.
 * ``turn_accel_std = 0.5`` rad/s², ``init_turn_rate_std = 0.5`` rad/s (``ct`` only):
   a walker turns at up to ~1 rad/s, e.g. at the end of a tree row.
 """
@@ -51,11 +56,12 @@ class TrackerConfig(ConfigModel):
     confirm_hits: int = Field(3, ge=1, description="M: hits needed to confirm ...")
     confirm_window: int = Field(5, ge=1, description="N: ... within the first N scans of a track")
     max_coast_s: float = Field(2.0, ge=0, description="delete a track this long after its last update, s")
+    coast_limit: Literal["age", "fixed"] = Field("age", description="age: coast no longer than the track had lived")
     repeated_stamp: Literal["skip", "update"] = Field("skip", description="scan at the same stamp as the last one")
     max_dt_s: float = Field(5.0, gt=0, description="a forward step longer than this resets the tracker, s")
     backward_reset_s: float = Field(1.0, ge=0, description="a backward step longer than this resets, s")
     birth_min_score: float = Field(0.0, description="detections scoring below this update tracks but start none")
-    birth_exclusion: float = Field(0.0, ge=0, description="no birth within this distance of a live track, m (0: off)")
+    birth_exclusion: float = Field(0.3, ge=0, description="no birth within this distance of a live track, m (0: off)")
     score_alpha: float = Field(0.2, ge=0, le=1, description="track score EMA weight of a new detection score")
     report_tentative: bool = Field(False, description="also return tentative tracks from update()")
 
@@ -67,7 +73,7 @@ class TrackerConfig(ConfigModel):
 
     def lifecycle_rules(self) -> LifecycleRules:
         """The lifecycle part of this config."""
-        return LifecycleRules(self.confirm_hits, self.confirm_window, self.max_coast_s)
+        return LifecycleRules(self.confirm_hits, self.confirm_window, self.max_coast_s, self.coast_limit)
 
     def make_motion_model(self) -> MotionModel:
         """The motion model this config names, with its noise parameters."""

@@ -30,8 +30,6 @@ from functools import lru_cache
 from typing import Literal
 
 import numpy as np
-from scipy.sparse.csgraph import connected_components
-from scipy.spatial.distance import cdist
 
 _MAX_EXACT = 12
 
@@ -75,6 +73,19 @@ def _optimal(d: np.ndarray, idx: np.ndarray, limit: float) -> list[tuple[int, in
     return [(int(idx[i]), int(idx[j])) for i, j in best((1 << n) - 1)[2]]
 
 
+def _components(adj: np.ndarray) -> np.ndarray:
+    """Connected-component label 0…k−1 of each node of a symmetric boolean adjacency matrix (min-label propagation)."""
+    n = adj.shape[0]
+    label = np.arange(n)
+    reach = adj | np.eye(n, dtype=bool)
+    while True:
+        new = np.where(reach, label[None, :], n).min(axis=1)
+        if np.array_equal(new, label):
+            break
+        label = new
+    return np.unique(label, return_inverse=True)[1].reshape(-1)
+
+
 def pair_legs(
     legs: np.ndarray,
     max_pair_distance: float = 0.8,
@@ -91,10 +102,14 @@ def pair_legs(
     legs = legs[np.isfinite(legs).all(axis=1)]
     if legs.shape[0] == 0:
         return np.zeros((0, 3))
-    d = cdist(legs[:, :2], legs[:, :2])
-    close = (d <= max_pair_distance) & ~np.eye(legs.shape[0], dtype=bool)
-    n_groups, group = connected_components(close, directed=False)
     pairs: list[tuple[int, int]] = []
+    n_groups, group, d = 0, np.zeros(0, np.int64), np.zeros((0, 0))
+    if legs.shape[0] >= 2:
+        diff = legs[:, None, :2] - legs[None, :, :2]
+        d = np.sqrt((diff**2).sum(axis=-1))
+        close = (d <= max_pair_distance) & ~np.eye(legs.shape[0], dtype=bool)
+        group = _components(close)
+        n_groups = int(group.max()) + 1
     for g in range(n_groups):
         idx = np.flatnonzero(group == g)
         if idx.size < 2:

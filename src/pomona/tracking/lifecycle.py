@@ -12,6 +12,13 @@ Rules, applied once per processed scan after association:
    kept and predicted but not updated; with a detection it is *confirmed* again.
 4. **Deletion.** Any track whose last update is more than ``max_coast_s`` seconds old
    is deleted. Seconds, not scans, so the same config works at 10 Hz and at 40 Hz.
+   With ``coast_limit="age"`` (the default) a track coasts at most as long as it had
+   lived when last updated, capped at ``max_coast_s``: a track confirmed from three
+   detections in 75 ms (40 Hz) no longer coasts 2 s like one that followed a person
+   for a minute. On identical detections this took MOTA from 0.54 to 0.69 in the
+   simulated kitchen and from 0.83 to 0.89 on the real leg_tracker bags
+   (``benchmarks/bench_tracking.py``; norfair's hit counter does the same by
+   construction). ``coast_limit="fixed"`` keeps the plain rule.
 
 Track ids come from the tracker's monotonic counter and are never reused.
 """
@@ -36,12 +43,15 @@ class LifecycleRules:
     confirm_hits: int = 3
     confirm_window: int = 5
     max_coast_s: float = 2.0
+    coast_limit: str = "age"
 
     def __post_init__(self) -> None:
         if not 1 <= self.confirm_hits <= self.confirm_window:
             raise ValueError(f"need 1 <= confirm_hits <= confirm_window, got {self.confirm_hits} of {self.confirm_window}")
         if not self.max_coast_s >= 0.0:
             raise ValueError(f"max_coast_s must be >= 0, got {self.max_coast_s}")
+        if self.coast_limit not in ("age", "fixed"):
+            raise ValueError(f"coast_limit must be age or fixed, got {self.coast_limit!r}")
 
     def birth_status(self) -> TrackStatus:
         """Status of a newborn track: confirmed at once when ``confirm_hits == 1``."""
@@ -62,5 +72,8 @@ class LifecycleRules:
         hopeless = waiting & (table.hits + (self.confirm_window - table.scans) < self.confirm_hits)
         status = np.where(matched, _CONFIRMED, _COASTING)
         table.status = np.where(waiting, _TENTATIVE, status).astype(np.int8)
-        stale = (stamp_ns - table.last_ns) > int(round(self.max_coast_s * 1e9))
+        limit = int(round(self.max_coast_s * 1e9))
+        if self.coast_limit == "age":  # confirmed tracks only: tentative ones live by the M-of-N rule
+            limit = np.where(table.status == _TENTATIVE, limit, np.minimum(limit, table.last_ns - table.birth_ns))
+        stale = (stamp_ns - table.last_ns) > limit
         return ~(hopeless | stale)
