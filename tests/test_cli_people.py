@@ -113,3 +113,34 @@ def test_eval_and_combos(bags, tmp_path):
     aucs = [float(r[4]) for r in combos[1:]]
     assert aucs == sorted(aucs, reverse=True)
     assert png.read_bytes()[:4] == b"\x89PNG"
+
+
+@pytest.mark.real
+@pytest.mark.slow
+def test_temporal_legs_workflow(tmp_path):
+    legs = REAL_DATA / "leg_tracker"
+    if not legs.is_dir():
+        pytest.skip(f"real data not found at {legs}")
+    stages = ["--set", "segment.delta=0.13", "--set", "preprocess.fov_min_deg=null", "--set", "preprocess.fov_max_deg=null"]
+    pos, neg = tmp_path / "pos.parquet", tmp_path / "neg.csv"
+    res = run("people", "dataset", legs / "positive_1_extracted.bag", "--labels", "topic", "--unlabelled", "ignore",
+              "--features", "legs", "--out", pos, *stages)
+    assert res.exit_code == 0 and "unlabelled" in res.output, res.output
+    res = run("people", "dataset", legs / "negative_2.bag", "--labels", "negative", "--scan-topic", "/left_scan",
+              "--features", "legs", "--out", neg, *stages)
+    assert res.exit_code == 0, res.output
+    model = tmp_path / "legs.npz"
+    res = run("people", "train", pos, neg, "--out", model, "--trees", 5, "--gate", "legs", "--class-weight", "none",
+              "--threshold", "best-f1", "--temporal", "--unlabelled-as-negative", "--inner-split", "blocks")
+    assert res.exit_code == 0 and "temporal" in res.output, res.output
+    res = run("people", "eval", pos, neg, "--model", model, "--json", tmp_path / "r.json", "--scores-out", tmp_path / "s.csv")
+    assert res.exit_code == 0, res.output
+    import json
+
+    r = json.loads((tmp_path / "r.json").read_text())
+    assert r["temporal"] and r["pooled"]["f1"] > 0.8  # in-sample: a sanity check, not a benchmark
+    res = run("people", "eval", pos, neg, "--split", "blocks:3", "--trees", 5, "--gate", "legs", "--temporal",
+              "--unlabelled-as-negative", "--json", tmp_path / "cv.json")
+    assert res.exit_code == 0, res.output
+    res = run("people", "train", pos, "--out", model, "--threshold", "best", "--trees", 2)
+    assert res.exit_code == 2 and "best-f1" in res.output

@@ -78,7 +78,7 @@ def _load_datasets(paths: list[Path]):
 
 
 def _params(classifier, trees, c_pos, c_neg, sigma, max_train, threshold, seed, class_weight="balanced", gate="none",
-            temporal=False):
+            temporal=False, unlabelled_negative=False, inner_split="auto"):
     from pomona.errors import ConfigError
     from pomona.people.gate import LEG_GATE, GateConfig
     from pomona.people.temporal import TemporalConfig
@@ -106,7 +106,8 @@ def _params(classifier, trees, c_pos, c_neg, sigma, max_train, threshold, seed, 
         raise ConfigError(f"--class-weight must be balanced or none, not {class_weight!r}")
     return TrainParams(classifier=classifier, trees=trees, c_pos=c_pos, c_neg=c_neg, sigma=sigma, max_train=max_train,
                        threshold=thr, seed=seed, class_weight=None if class_weight == "none" else class_weight, gate=g,
-                       temporal=TemporalConfig() if temporal else None)
+                       temporal=TemporalConfig() if temporal else None, unlabelled_as_negative=unlabelled_negative,
+                       inner_split=inner_split)
 
 
 ClassifierOpt = Annotated[str, typer.Option("--classifier", help="forest (seed 002) or svdd (seed 000).")]
@@ -120,6 +121,8 @@ SeedOpt = Annotated[int, typer.Option("--seed")]
 WeightOpt = Annotated[str, typer.Option("--class-weight", help="Forest class weights: balanced or none.")]
 GateOpt = Annotated[str, typer.Option("--gate", help="Shape gate before the classifier: none, legs (≥ 4 points, 0.05–0.45 m wide) or MIN_POINTS,MIN_WIDTH,MAX_WIDTH.")]
 TemporalOpt = Annotated[bool, typer.Option("--temporal/--no-temporal", help="Add the second stage over partner and previous-scan scores (pomona.people.temporal).")]
+UnlabelledOpt = Annotated[bool, typer.Option("--unlabelled-as-negative", help="Fit unlabelled (-1) segments as negatives; thresholds and metrics still ignore them.")]
+InnerOpt = Annotated[str, typer.Option("--inner-split", help="Inner folds for out-of-fold scores: auto, recordings or blocks.")]
 
 
 @app.command()
@@ -131,7 +134,7 @@ def train(
     features: Annotated[Optional[str], typer.Option("--features", help="Subset of the dataset's features (default: all of them).")] = None,
     trees: TreesOpt = 20, c_pos: CPosOpt = 0.05, c_neg: CNegOpt = 0.5, sigma: SigmaOpt = 1.0, max_train: MaxTrainOpt = 1500,
     threshold: ThresholdOpt = None, seed: SeedOpt = 0, class_weight: WeightOpt = "balanced", gate: GateOpt = "none",
-    temporal: TemporalOpt = False,
+    temporal: TemporalOpt = False, unlabelled_negative: UnlabelledOpt = False, inner_split: InnerOpt = "auto",
 ) -> None:
     """Train a person classifier on segment datasets and save it with its settings."""
     from pomona.people.features import resolve_feature_names
@@ -139,7 +142,8 @@ def train(
 
     data, pre, seg = _load_datasets(datasets)
     names = resolve_feature_names(features) if features else data.feature_names
-    params = _params(classifier, trees, c_pos, c_neg, sigma, max_train, threshold, seed, class_weight, gate, temporal)
+    params = _params(classifier, trees, c_pos, c_neg, sigma, max_train, threshold, seed, class_weight, gate, temporal,
+                     unlabelled_negative, inner_split)
     model = train_model(data, names, params, pre, seg,
                         metadata={"datasets": [str(p) for p in datasets], "recordings": list(data.recordings)})
     model.save(out)
@@ -159,7 +163,7 @@ def evaluate(
     features: Annotated[Optional[str], typer.Option("--features")] = None,
     trees: TreesOpt = 20, c_pos: CPosOpt = 0.05, c_neg: CNegOpt = 0.5, sigma: SigmaOpt = 1.0, max_train: MaxTrainOpt = 1500,
     threshold: ThresholdOpt = None, seed: SeedOpt = 0, class_weight: WeightOpt = "balanced", gate: GateOpt = "none",
-    temporal: TemporalOpt = False,
+    temporal: TemporalOpt = False, unlabelled_negative: UnlabelledOpt = False, inner_split: InnerOpt = "auto",
 ) -> None:
     """Accuracy, precision, recall, F1 and ROC AUC (seed 000 eqs. 9–12), per fold and pooled."""
     import json
@@ -183,7 +187,8 @@ def evaluate(
                          "temporal": m.temporal is not None, "threshold": thr, "pooled": summarise(data.y[lab], s, p)})
     else:
         names = resolve_feature_names(features) if features else data.feature_names
-        params = _params(classifier, trees, c_pos, c_neg, sigma, max_train, threshold, seed, class_weight, gate, temporal)
+        params = _params(classifier, trees, c_pos, c_neg, sigma, max_train, threshold, seed, class_weight, gate, temporal,
+                         unlabelled_negative, inner_split)
         ev = cross_validate(data, names, params, pre, seg, split)
     ev.report["datasets"] = [str(p) for p in datasets]
     json_out.write_text(json.dumps(ev.report, indent=2, default=float) + "\n")
