@@ -16,6 +16,13 @@ itself, so the state simply advances to the child at ``2i + (x ≤ threshold)`` 
 masks, no ``where``, no test for the end (the probabilities are those of the
 level-by-level traversal, bit for bit). The tables are built on the first call;
 the arrays of a forest are not to be changed after it.
+
+Fully grown trees are deep (30–34 levels for the legs model) but most paths end
+by level 15: every few levels (:data:`_COMPACT_FROM`, :data:`_COMPACT_EVERY`) the
+(tree, row) pairs that reached a leaf are written to the final state array and
+dropped from the working set, and the walk stops when none is left. The leaves
+reached, and the mean over trees taken over the full ``(trees, rows)`` array as
+before, are unchanged (issue 4: 1.5× on the real leg_tracker scans).
 """
 
 from __future__ import annotations
@@ -26,6 +33,10 @@ from functools import cached_property
 import numpy as np
 
 from pomona.errors import ModelError
+
+
+_COMPACT_FROM = 10  # first level after which finished (tree, row) pairs leave the working set
+_COMPACT_EVERY = 4  # and every this many levels after it
 
 
 @dataclass
@@ -81,6 +92,11 @@ class ForestArrays:
         threshold = np.repeat(np.asarray(self.threshold, np.float64), 2)
         return child, feature, threshold, 2 * self.roots.astype(np.intp)
 
+    @cached_property
+    def _inner(self) -> np.ndarray:
+        """``True`` at the states ``2 × node (+ 1)`` of inner nodes (a leaf's state stays where it is)."""
+        return np.repeat(self.left >= 0, 2)
+
     def predict_proba(self, X: np.ndarray) -> np.ndarray:
         """Mean over trees of the leaf probability of the positive class, for each row of ``X``.
 
@@ -93,16 +109,32 @@ class ForestArrays:
         if rows == 0:
             return np.zeros(0)
         child, feature, threshold, roots = self._flat
+        inner = self._inner
         values = X.ravel()
         first = np.arange(0, rows * self.n_features, self.n_features, dtype=np.intp)  # row r's first value
-        offset = np.broadcast_to(first, (roots.size, rows)).ravel()
-        state = np.repeat(roots, rows)  # 2 × node of every (tree, row), tree-major
-        for _ in range(self.depth):
+        offset = np.repeat(first[None, :], roots.size, axis=0).ravel()
+        final = np.repeat(roots, rows)  # 2 × node of every (tree, row), tree-major
+        state, pos = final, None  # the working set and, once compacted, its places in ``final``
+        for level in range(self.depth):
             f = feature.take(state)
             f += offset
             state += values.take(f) <= threshold.take(state)
             state = child.take(state)
-        return self.prob.take(state >> 1).reshape(roots.size, rows).mean(axis=0)
+            if level >= _COMPACT_FROM and (level - _COMPACT_FROM) % _COMPACT_EVERY == 0:
+                going = np.flatnonzero(inner.take(state))
+                if pos is None:
+                    final, pos = state, going
+                else:
+                    final[pos] = state
+                    pos = pos.take(going)
+                if not pos.size:
+                    break
+                state, offset = state.take(going), offset.take(going)
+        if pos is None:
+            final = state
+        elif pos.size:
+            final[pos] = state
+        return self.prob.take(final >> 1).reshape(roots.size, rows).mean(axis=0)
 
     def to_arrays(self) -> dict[str, np.ndarray]:
         """The forest as named arrays for a model file."""

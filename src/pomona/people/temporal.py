@@ -26,6 +26,7 @@ import numpy as np
 from pydantic import Field
 
 from pomona.config import ConfigModel
+from pomona.people.context import pairwise_distances
 
 
 class TemporalConfig(ConfigModel):
@@ -45,29 +46,58 @@ Frame = tuple[int, np.ndarray, np.ndarray]  # stamp_ns, centroids (m, 2), first-
 
 
 def scan_columns(centroids: np.ndarray, scores: np.ndarray, stamp_ns: int, previous: list[Frame | None],
-                 cfg: TemporalConfig) -> np.ndarray:
-    """Context columns ``(m, 1 + 2·lags)`` of one scan; ``previous[L-1]`` is the L-th previous non-empty scan or None."""
+                 cfg: TemporalConfig, *, distances: np.ndarray | None = None) -> np.ndarray:
+    """Context columns ``(m, 1 + 2·lags)`` of one scan; ``previous[L-1]`` is the L-th previous non-empty scan or None.
+
+    ``distances``: the centroids' pairwise distances
+    (:func:`~pomona.people.context.pairwise_distances`, any diagonal; not modified)
+    when the caller has them. All lags are computed at once, over the previous
+    scans' segments side by side (per-lag maxima and minima by ``reduceat``): the
+    numbers are those of the lag-by-lag loop, bit for bit
+    (``tests/people/test_temporal_speed_equivalence.py``).
+    """
     c, s = np.asarray(centroids, float), np.asarray(scores, float)
     m = len(s)
     out = np.empty((m, cfg.n_columns()))
     if m == 0:
         return out
-    d = np.linalg.norm(c[:, None, :] - c[None, :, :], axis=2)
-    np.fill_diagonal(d, np.inf)
-    out[:, 0] = np.max(np.where(d < cfg.pair_radius, s[None, :], 0.0), axis=1, initial=0.0)
+    d = pairwise_distances(c, c) if distances is None else distances
+    close = d < cfg.pair_radius
+    np.fill_diagonal(close, False)
+    out[:, 0] = np.max(np.where(close, s[None, :], 0.0), axis=1, initial=0.0)
+    cols, pts, sc, radius, sizes = [], [], [], [], []
     for L in range(1, cfg.lags + 1):
         prev = previous[L - 1] if L - 1 < len(previous) else None
         col = 2 * L - 1
         if prev is None or abs(stamp_ns - prev[0]) / 1e9 > cfg.max_gap_s * L:
             out[:, col], out[:, col + 1] = -1.0, -1.0
             continue
-        dp = np.linalg.norm(c[:, None, :] - np.asarray(prev[1], float)[None, :, :], axis=2)
-        near = dp < cfg.track_radius * np.sqrt(L)
-        sp = np.asarray(prev[2], float)
-        best = np.max(np.where(near, sp[None, :], 0.0), axis=1, initial=0.0)
-        top = near & (sp[None, :] == best[:, None])
-        disp = np.min(np.where(top, dp, np.inf), axis=1, initial=np.inf)
-        out[:, col], out[:, col + 1] = best, np.where(np.isfinite(disp), disp, -1.0)
+        sp = np.asarray(prev[2], float).reshape(-1)
+        if not sp.size:  # no segment: nothing near
+            out[:, col], out[:, col + 1] = 0.0, -1.0
+            continue
+        cols.append(col)
+        pts.append(np.asarray(prev[1], float).reshape(-1, 2))
+        sc.append(sp)
+        radius.append(cfg.track_radius * np.sqrt(L))
+        sizes.append(sp.size)
+    if not cols:
+        return out
+    k = len(cols)
+    P, S = (pts[0], sc[0]) if k == 1 else (np.concatenate(pts), np.concatenate(sc))
+    sizes_a = np.array(sizes)
+    bounds = np.zeros(k, np.intp)
+    np.cumsum(sizes_a[:-1], out=bounds[1:])
+    lag_of = np.repeat(np.arange(k), sizes_a)
+    dp = pairwise_distances(c, P)
+    near = dp < np.array(radius).take(lag_of)
+    best = np.maximum.reduceat(np.where(near, S, 0.0), bounds, axis=1)
+    np.maximum(0.0, best, out=best)  # as max(..., initial=0.0): +0.0 first, so a −0.0 score gives +0.0
+    top = near & (S == best.take(lag_of, axis=1))
+    disp = np.minimum.reduceat(np.where(top, dp, np.inf), bounds, axis=1)
+    idx = np.array(cols)
+    out[:, idx] = best
+    out[:, idx + 1] = np.where(np.isfinite(disp), disp, -1.0)
     return out
 
 
@@ -78,9 +108,10 @@ class History:
         self.cfg = cfg
         self.frames: deque[Frame] = deque(maxlen=cfg.lags)
 
-    def columns(self, centroids: np.ndarray, scores: np.ndarray, stamp_ns: int) -> np.ndarray:
-        """Context columns of a new scan against the stored history (newest first)."""
-        return scan_columns(centroids, scores, stamp_ns, list(reversed(self.frames)), self.cfg)
+    def columns(self, centroids: np.ndarray, scores: np.ndarray, stamp_ns: int, *,
+                distances: np.ndarray | None = None) -> np.ndarray:
+        """Context columns of a new scan against the stored history (newest first); ``distances`` as :func:`scan_columns`."""
+        return scan_columns(centroids, scores, stamp_ns, list(reversed(self.frames)), self.cfg, distances=distances)
 
     def push(self, centroids: np.ndarray, scores: np.ndarray, stamp_ns: int) -> None:
         """Remember a scan (scans without segments are not stored, as offline)."""

@@ -77,8 +77,7 @@ class PeopleTracker:
 
     def people(self, scan: LaserScan) -> tuple[np.ndarray, np.ndarray]:
         """Person detections ``(N, 3)`` and the leg detections they came from (scan frame)."""
-        found = self.detector.detect(scan)
-        dets = np.array([[d.x, d.y, d.score] for d in found]).reshape(-1, 3)
+        dets = self.detector.detect_array(scan)  # = the rows [d.x, d.y, d.score] of detector.detect(scan)
         if not self.pairs:
             return dets, np.zeros((0, 3))
         return pair_legs(dets, self.config.max_pair_distance, unpaired=self.config.unpaired), dets
