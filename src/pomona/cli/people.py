@@ -341,3 +341,29 @@ def view(
     c = s["counts"]
     typer.echo(f"{'wrote ' + str(s['out']) if s['out'] else 'showed'} {s['frames']} frames ({s['fps']} frames/s) "
                f"from {s['scans']} scans of {s['topic']}; people now {c['present']}, total {c['unique']}")
+
+
+@app.command()
+@clean_errors
+def importance(
+    datasets: Annotated[list[Path], typer.Argument(help="Dataset files (.csv or .parquet, same settings).")],
+    out: Annotated[Optional[Path], typer.Option("--out", "-o", help="CSV: rank,feature,mdi,permutation_auc_drop,permutation_std.")] = None,
+    features: Annotated[Optional[str], typer.Option("--features", help="Subset of the dataset's features (default: all).")] = None,
+    trees: TreesOpt = 20, seed: SeedOpt = 0, class_weight: WeightOpt = "balanced", gate: GateOpt = "none",
+    unlabelled_negative: UnlabelledOpt = False,
+    repeats: Annotated[int, typer.Option("--repeats", min=1, help="Permutation shuffles per feature.")] = 5,
+) -> None:
+    """Seed 002 Table 1: random-forest feature importance (MDI) beside permutation importance on held-out rows."""
+    from pomona.people.features import resolve_feature_names
+    from pomona.people.importance import feature_importance, write_importance_csv
+
+    data, _, _ = _load_datasets(datasets)
+    names = resolve_feature_names(features) if features else data.feature_names
+    params = _params("forest", trees, 0.05, 0.5, 1.0, 1500, None, seed, class_weight, gate, False, unlabelled_negative)
+    rows = feature_importance(data, names, params, repeats)
+    typer.echo(f"{'rank':>4s}  {'feature':28s} {'MDI':>7s} {'perm. AUC drop':>15s}")
+    for k, r in enumerate(rows, 1):
+        typer.echo(f"{k:4d}  {r.feature:28s} {r.mdi:7.4f} {r.permutation:9.4f} ± {r.permutation_std:.4f}")
+    if out is not None:
+        write_importance_csv(rows, out)
+        typer.echo(f"→ {out}")
