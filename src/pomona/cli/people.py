@@ -238,11 +238,12 @@ def detect(
     from pomona.io.reader import open_recording
     from pomona.people.detector import PersonDetector
     from pomona.people.io_csv import write_detections_csv
+    from pomona.tracking.run import only_scan_topic
 
     det = PersonDetector(model, threshold)
     rows, per_scan = [], []
     with open_recording(input) as rec:
-        topic = scan_topic or _scan_topic(rec, input)
+        topic = scan_topic or only_scan_topic(rec, input)
         n = 0
         for scan in rec.scans(topic):
             found = det.detect(scan)
@@ -253,15 +254,6 @@ def detect(
     if mcap_out is not None:
         _write_detection_bag(mcap_out, per_scan)
     typer.echo(f"wrote {out}: {len(rows)} detections in {n} scans of {topic}")
-
-
-def _scan_topic(rec, path) -> str:
-    from pomona.errors import InputError
-
-    topics = rec.topics_of_type("sensor_msgs/msg/LaserScan")
-    if len(topics) != 1:
-        raise InputError(f"{len(topics)} LaserScan topics ({', '.join(topics) or 'none'}): choose one with --scan-topic", path=path)
-    return topics[0]
 
 
 def _write_detection_bag(path: Path, per_scan) -> None:

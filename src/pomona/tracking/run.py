@@ -20,27 +20,11 @@ def track_recording(path: str | Path, tracker: PeopleTracker, sink: Callable[[La
                     scan_topic: str | None = None, odom_topic: str | None = None, fixed_frame: str | None = None,
                     progress: bool = True) -> dict:
     """Run ``tracker`` over every scan of ``path``, calling ``sink(scan, frame)``; return a summary."""
-    import numpy as np
-
-    from pomona.errors import InputError
     from pomona.io.reader import open_recording
-    from pomona.tracking.poses import odometry_poses, tf_poses
 
-    if odom_topic and fixed_frame:
-        raise InputError("give --odom-topic or --fixed-frame, not both")
     with open_recording(path) as rec:
-        topic = scan_topic or _scan_topic(rec, path)
-        poses, frame = None, "scan frame (static sensor)"
-        if odom_topic or fixed_frame:
-            first = next(iter(rec.scans(topic)), None)
-            if first is None:
-                raise InputError("no scans", path=path, topic=topic)
-            if odom_topic:
-                poses = odometry_poses(rec, odom_topic, first.frame_id)
-            else:
-                stamps = np.array([s.stamp_ns for s in rec.scans(topic)])
-                poses = tf_poses(rec, fixed_frame, first.frame_id, stamps)
-            frame = f"fixed frame {poses.fixed_frame}"
+        topic = scan_topic or only_scan_topic(rec, path)
+        poses, frame = scan_poses(rec, path, topic, odom_topic, fixed_frame)
         n = no_pose = 0
         total = rec.topics[topic].count
         with _progress(progress, total, f"tracking {topic}") as tick:
@@ -60,7 +44,29 @@ def track_recording(path: str | Path, tracker: PeopleTracker, sink: Callable[[La
             "stats": dataclasses.asdict(tracker.tracker.stats)}
 
 
-def _scan_topic(rec, path) -> str:
+def scan_poses(rec, path, topic: str, odom_topic: str | None, fixed_frame: str | None):
+    """The scan frame's poses (a :class:`~pomona.tracking.poses.PoseSeries`, or None: static) and a label of the frame."""
+    import numpy as np
+
+    from pomona.errors import InputError
+    from pomona.tracking.poses import odometry_poses, tf_poses
+
+    if odom_topic and fixed_frame:
+        raise InputError("give --odom-topic or --fixed-frame, not both")
+    if not (odom_topic or fixed_frame):
+        return None, "scan frame (static sensor)"
+    first = next(iter(rec.scans(topic)), None)
+    if first is None:
+        raise InputError("no scans", path=path, topic=topic)
+    if odom_topic:
+        poses = odometry_poses(rec, odom_topic, first.frame_id)
+    else:
+        poses = tf_poses(rec, fixed_frame, first.frame_id, np.array([s.stamp_ns for s in rec.scans(topic)]))
+    return poses, f"fixed frame {poses.fixed_frame}"
+
+
+def only_scan_topic(rec, path) -> str:
+    """The recording's one LaserScan topic (an :class:`~pomona.errors.InputError` naming them when there are several)."""
     from pomona.errors import InputError
 
     topics = rec.topics_of_type("sensor_msgs/msg/LaserScan")

@@ -815,33 +815,15 @@ def recording_frames(
     ``scans`` (tracked), ``no_pose``, ``topic``, ``frame``.
     """
     from pomona.io.reader import open_recording
-    from pomona.tracking.poses import odometry_poses, tf_poses
+    from pomona.tracking.run import only_scan_topic, scan_poses
 
-    if odom_topic and fixed_frame:
-        raise InputError("give --odom-topic or --fixed-frame, not both")
     every = int(every)
     if every < 1:
         raise ValueError(f"every must be >= 1, got {every}")
     stats = {} if stats is None else stats
     with open_recording(path) as rec:
-        topic = scan_topic
-        if topic is None:
-            found = rec.topics_of_type("sensor_msgs/msg/LaserScan")
-            if len(found) != 1:
-                raise InputError(f"{len(found)} LaserScan topics ({', '.join(found) or 'none'}): "
-                                 "choose one with --scan-topic", path=path)
-            topic = found[0]
-        poses, frame_name = None, "scan frame (static sensor)"
-        if odom_topic or fixed_frame:
-            first = next(iter(rec.scans(topic)), None)
-            if first is None:
-                raise InputError("no scans", path=path, topic=topic)
-            if odom_topic:
-                poses = odometry_poses(rec, odom_topic, first.frame_id)
-            else:
-                stamps = np.array([s.stamp_ns for s in rec.scans(topic)])
-                poses = tf_poses(rec, fixed_frame, first.frame_id, stamps)
-            frame_name = f"fixed frame {poses.fixed_frame}"
+        topic = scan_topic or only_scan_topic(rec, path)
+        poses, frame_name = scan_poses(rec, path, topic, odom_topic, fixed_frame)
         stats.update(topic=topic, frame=frame_name, scans=0, no_pose=0, total=rec.topics[topic].count)
         for index, scan in enumerate(rec.scans(topic)):
             pose = None
