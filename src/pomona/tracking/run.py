@@ -27,7 +27,7 @@ def track_recording(path: str | Path, tracker: PeopleTracker, sink: Callable[[La
         poses, frame = scan_poses(rec, path, topic, odom_topic, fixed_frame)
         n = no_pose = 0
         total = rec.topics[topic].count
-        with _progress(progress, total, f"tracking {topic}") as tick:
+        with ProgressBar(progress, total, f"tracking {topic}") as tick:
             for scan in rec.scans(topic):
                 pose = None
                 if poses is not None:
@@ -75,8 +75,8 @@ def only_scan_topic(rec, path) -> str:
     return topics[0]
 
 
-class _progress:
-    """A rich progress bar on a terminal (stderr), nothing otherwise."""
+class ProgressBar:
+    """A transient rich progress bar on a terminal (stderr), nothing otherwise; ``with`` gives a tick function."""
 
     def __init__(self, enabled: bool, total: int | None, label: str) -> None:
         import sys

@@ -701,30 +701,6 @@ class _LiveSink:
             plt.show()  # keep the last frame up until the window is closed
 
 
-class _progress:
-    """A transient rich progress bar on a terminal (stderr); nothing otherwise."""
-
-    def __init__(self, enabled: bool, total: int | None) -> None:
-        import sys
-
-        self.bar = None
-        if enabled and sys.stderr.isatty():
-            from rich.progress import Progress
-
-            self.bar = Progress(transient=True)
-            self.task = self.bar.add_task("rendering", total=total)
-
-    def __enter__(self) -> Callable[[], None]:
-        if self.bar is None:
-            return lambda: None
-        self.bar.__enter__()
-        return lambda: self.bar.advance(self.task)
-
-    def __exit__(self, *exc) -> None:
-        if self.bar is not None:
-            self.bar.__exit__(*exc)
-
-
 # ----------------------------------------------------------------------------- entry points
 
 
@@ -772,7 +748,9 @@ def render_view(
         if live:
             sinks.append(_LiveSink(view, fps))
         total = progress_total if max_frames is None else min(max_frames, progress_total or max_frames)
-        with _progress(progress, total) as tick:
+        from pomona.tracking.run import ProgressBar
+
+        with ProgressBar(progress, total, "rendering") as tick:
             for k, item in enumerate(frames):
                 if k % every:
                     continue
