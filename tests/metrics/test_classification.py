@@ -52,5 +52,14 @@ def test_equals_scikit_learn(seed, n, ties):
 def test_bad_input():
     with pytest.raises(ValueError, match="labels"):
         roc_auc([0, 1], [0.1])
-    with pytest.raises(ValueError, match="finite"):
+    with pytest.raises(ValueError, match="NaN"):
         roc_auc([0, 1], [0.1, np.nan])
+
+
+def test_minus_infinity_is_an_ordered_score():
+    from sklearn.metrics import roc_auc_score
+
+    y = np.array([0, 1, 0, 1, 0, 1])
+    s = np.array([-np.inf, 0.9, 0.2, -np.inf, 0.7, 0.4])
+    finite = np.where(np.isinf(s), -1e9, s)
+    assert roc_auc(y, s) == pytest.approx(roc_auc_score(y, finite))

@@ -241,15 +241,16 @@ class ReferenceDetector:
         m = self.model
         X = compute_features(seg, m.feature_names, scan)
         s1 = self._first_stage(X, seg.sizes, end_widths(seg))
+        gated = ~m.gate.passes(seg.sizes, end_widths(seg))
         if self.history is None:
-            return X, s1
+            return X, np.where(gated, -np.inf, s1)  # gated segments: −∞ (GATED_SCORE), as the detector now says
         if self._last_stamp is not None and seg.stamp_ns < self._last_stamp:
             self.history.reset()
         self._last_stamp = seg.stamp_ns
         c = seg.centroids()
         ctx = self.history.columns(c, s1, seg.stamp_ns)
         s2 = self._second.predict_proba(np.column_stack([X, s1, ctx])) if len(s1) else np.zeros(0)
-        s = np.where(m.gate.passes(seg.sizes, end_widths(seg)), s2, 0.0)
+        s = np.where(gated, -np.inf, s2)
         self.history.push(c, s1, seg.stamp_ns)
         return X, s
 

@@ -8,7 +8,7 @@ import pytest
 from pomona.errors import ModelError
 from pomona.people.detector import PersonDetector
 from pomona.people.model import PersonModel
-from pomona.people.shipped import SHIPPED_DIR, build_legs
+from pomona.people.shipped import SHIPPED_DIR, TRUNK_SEEDS, build_legs, build_torso, trunk_scenario
 from tests.conftest import REAL_DATA
 
 
@@ -47,3 +47,39 @@ def test_legs_model_rebuilds_to_the_same_bytes(tmp_path):
         pytest.skip("real data absent")
     build_legs(tmp_path / "legs.npz", REAL_DATA)
     assert (tmp_path / "legs.npz").read_bytes() == (SHIPPED_DIR / "legs.npz").read_bytes()
+
+
+def test_trunk_scenarios_are_reproducible_and_clear_of_the_lane():
+    from pomona.sim.scenario import load_scenario
+
+    a, b = trunk_scenario(5), trunk_scenario(5)
+    assert a == b and a != trunk_scenario(6)
+    plain = load_scenario("citrus-following")
+    assert a.clutter[: len(plain.clutter)] == plain.clutter and a.walkers == plain.walkers
+    trunks = a.clutter[len(plain.clutter):]
+    assert len(trunks) == 30 and all(t.kind == "cylinder" for t in trunks)
+    for t in trunks:
+        d = t.size[0]
+        assert 0.15 <= d <= 1.2 and t.size[2] == 3.0
+        assert abs(t.y) - d / 2 >= 1.15 - 1e-9  # the worker walks within ±0.9 m of the lane's centre
+        assert abs(t.x - 19.3) >= 1.0 + d / 2 - 1e-9  # clear of the walker crossing the lane
+    assert PersonModel.load("torso").metadata["source"].endswith(f"seeds {TRUNK_SEEDS}, 20 s each")
+
+
+@pytest.mark.real
+def test_torso_model_rarely_fires_on_real_tree_trunks():
+    """benchmarks/bench_trees.py: 0.98 false detections per scan before the trunk runs, 0.11 after."""
+    if not (REAL_DATA / "rsise_trees" / "flying-rsise.zip").exists():
+        pytest.skip("real data absent")
+    from benchmarks.bench_trees import load_scans
+
+    scans = load_scans(REAL_DATA / "rsise_trees" / "flying-rsise.zip")
+    det = PersonDetector("torso")
+    per_scan = sum(len(det.detect(s)) for s in scans) / len(scans)
+    assert per_scan < 0.2
+
+
+@pytest.mark.slow
+def test_torso_model_rebuilds_to_the_same_bytes(tmp_path):
+    build_torso(tmp_path / "torso.npz")
+    assert (tmp_path / "torso.npz").read_bytes() == (SHIPPED_DIR / "torso.npz").read_bytes()

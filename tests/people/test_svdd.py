@@ -112,3 +112,52 @@ def test_smo_reaches_the_osqp_optimum():
     Z = rng.uniform(-2, 3, size=(300, 2))
     np.testing.assert_allclose(a.decision_function(Z), b.decision_function(Z), atol=2e-3)
     assert np.mean(a.predict(Z) == b.predict(Z)) > 0.99
+
+
+def _near_duplicates(rng, n_pos=300, n_neg=150):
+    """Targets and negatives on a few tight clusters: a near-singular Gaussian kernel (SMO's slow case)."""
+    centres = rng.normal(size=(12, 2))
+    Xp = centres[rng.integers(0, 12, n_pos)] + rng.normal(size=(n_pos, 2)) * 0.02
+    Xn = centres[rng.integers(0, 12, n_neg)] + rng.normal(size=(n_neg, 2)) * 0.02 + 0.15
+    return np.vstack((Xp, Xn)), np.r_[np.ones(n_pos), -np.ones(n_neg)]
+
+
+def test_face_steps_reach_the_plain_smo_optimum_on_an_ill_conditioned_kernel():
+    from pomona.people.svdd import _smo, dual_objective
+
+    X, y = _near_duplicates(np.random.default_rng(5))
+    K = gaussian_kernel(X, X, 0.3)
+    ub = np.where(y > 0, 0.05, 0.2)
+    plain = _smo(K, y, ub, 1e-7, polish_every=0)  # 0: SMO steps only
+    faced = _smo(K, y, ub, 1e-7, polish_every=50)
+    for beta in (plain, faced):
+        assert beta.sum() == pytest.approx(1.0, abs=1e-12)
+        assert np.all(beta[y > 0] >= -1e-15) and np.all(beta[y > 0] <= 0.05 + 1e-15)
+        assert np.all(beta[y < 0] <= 1e-15) and np.all(beta[y < 0] >= -0.2 - 1e-15)
+    assert dual_objective(K, faced) <= dual_objective(K, plain) + 1e-9
+    # the KKT gap of the result: no pair of variables can still move downhill by more than the tolerance
+    g = 2.0 * K @ faced - np.diag(K)
+    lo, hi = np.where(y > 0, 0.0, -ub), np.where(y > 0, ub, 0.0)
+    up, down = faced < hi - 1e-12, faced > lo + 1e-12
+    assert g[down].max() - g[up].min() < 1e-7
+
+
+def test_a_face_step_never_increases_the_objective():
+    from pomona.people.svdd import _face_step, dual_objective
+
+    rng = np.random.default_rng(6)
+    X, y = _near_duplicates(rng, 80, 40)
+    K = gaussian_kernel(X, X, 0.5)
+    ub = np.where(y > 0, 0.1, 0.1)
+    lo, hi = np.where(y > 0, 0.0, -ub), np.where(y > 0, ub, 0.0)
+    for _ in range(20):
+        beta = np.where(y > 0, rng.uniform(0.0, 0.03, len(y)), -rng.uniform(0.0, 0.01, len(y)))
+        beta[rng.uniform(size=len(y)) < 0.3] = 0.0  # some variables at a bound
+        beta[y > 0] *= (1.0 - beta[y < 0].sum()) / beta[y > 0].sum()  # Σβ = 1
+        assert np.all(beta >= lo) and np.all(beta <= hi)
+        before = dual_objective(K, beta)
+        moved = _face_step(K, np.diag(K).copy(), beta, lo, hi, 1e-12)
+        assert dual_objective(K, beta) <= before + 1e-12
+        assert beta.sum() == pytest.approx(1.0, abs=1e-12)
+        assert np.all(beta >= lo - 1e-15) and np.all(beta <= hi + 1e-15)
+        assert moved

@@ -42,8 +42,8 @@ def test_live_detector_equals_offline_scores(tmp_path):
             if len(sg):
                 live.append(det.score_segments(sg, ps)[1])
     np.testing.assert_array_equal(np.concatenate(live), offline)
-    # gated segments score 0 and are never detected
-    assert np.all(offline[~LEG_GATE.passes(data.size, data.width)] == 0)
+    # gated segments score −∞ and are never detected
+    assert np.all(offline[~LEG_GATE.passes(data.size, data.width)] == -np.inf)
     # the second stage uses its context: scans fed backwards (each resets the history) score differently
     det.reset()
     with open_recording(BAG) as rec:

@@ -15,8 +15,8 @@ def _check(y: np.ndarray, score: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     s = np.asarray(score, dtype=np.float64).reshape(-1)
     if y.shape != s.shape:
         raise ValueError(f"{y.size} labels for {s.size} scores")
-    if not np.all(np.isfinite(s)):
-        raise ValueError("scores must be finite")
+    if np.any(np.isnan(s)):
+        raise ValueError("scores must not be NaN (±inf are ordered scores: a gated segment scores −inf)")
     return y, s
 
 
@@ -46,7 +46,7 @@ def roc_curve(y: np.ndarray, score: np.ndarray) -> tuple[np.ndarray, np.ndarray,
     y, s = _check(y, score)
     order = np.argsort(-s, kind="mergesort")
     s, y = s[order], y[order]
-    last_of_tie = np.r_[np.flatnonzero(np.diff(s)), s.size - 1]
+    last_of_tie = np.r_[np.flatnonzero(s[1:] != s[:-1]), s.size - 1]
     tp = np.cumsum(y)[last_of_tie]
     fp = np.cumsum(1 - y)[last_of_tie]
     P, N = max(int(y.sum()), 1), max(int((1 - y).sum()), 1)
@@ -75,7 +75,7 @@ def precision_recall_curve(y: np.ndarray, score: np.ndarray) -> tuple[np.ndarray
     y, s = _check(y, score)
     order = np.argsort(-s, kind="mergesort")
     s, y = s[order], y[order]
-    last = np.r_[np.flatnonzero(np.diff(s)), s.size - 1]
+    last = np.r_[np.flatnonzero(s[1:] != s[:-1]), s.size - 1]
     tp = np.cumsum(y)[last].astype(float)
     k = (last + 1).astype(float)
     return tp / k, tp / max(int(y.sum()), 1), s[last]

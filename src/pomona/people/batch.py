@@ -196,6 +196,7 @@ def detect_batch(scans: Sequence[LaserScan], model: PersonModel | str | Path, th
     """
     from pomona.people.context import end_widths
     from pomona.people.detector import PersonDetector
+    from pomona.people.gate import GATED_SCORE
     from pomona.people.features import needs_scan
 
     model = model if isinstance(model, PersonModel) else PersonModel.load(model)
@@ -211,7 +212,7 @@ def detect_batch(scans: Sequence[LaserScan], model: PersonModel | str | Path, th
         X = batch_features(batch, model.feature_names)
         s = score_batch(model, batch, X)
         if len(s):
-            s = np.where(model.gate.passes(batch.segments.sizes, end_widths(batch.segments)), s, 0.0)
+            s = np.where(model.gate.passes(batch.segments.sizes, end_widths(batch.segments)), s, GATED_SCORE)
         centres = batch.segments.centroids()
         for i, scan in enumerate(part):
             s0, s1 = int(batch.seg_bounds[i]), int(batch.seg_bounds[i + 1])

@@ -18,6 +18,7 @@ import numpy as np
 
 from pomona.people.context import CONTEXT_FEATURES, context_features, pairwise_distances
 from pomona.people.features import compute_features
+from pomona.people.gate import GATED_SCORE
 from pomona.people.features_arras import ARRAS_FEATURES, arras_features
 from pomona.people.features_torso import TORSO_FEATURES, torso_features
 from pomona.people.model import PersonModel
@@ -74,15 +75,15 @@ class PersonDetector:
         if ok.any():
             s1[ok] = m.score(X[ok])
         if self.history is None:
-            return X, s1, shared.centroids_if_known
+            return X, np.where(ok, s1, GATED_SCORE), shared.centroids_if_known
         if self._last_stamp is not None and seg.stamp_ns < self._last_stamp:
             self.history.reset()
         self._last_stamp = seg.stamp_ns
         c = shared.centroids
         ctx = self.history.columns(c, s1, seg.stamp_ns, distances=shared.distances)
-        s = np.zeros(len(s1))
+        s = np.full(len(s1), GATED_SCORE)
         rows = np.flatnonzero(ok)
-        if rows.size:  # the second stage where the gate passes: np.where(ok, stage2(all rows), 0)
+        if rows.size:  # the second stage where the gate passes: np.where(ok, stage2(all rows), GATED_SCORE)
             Z = np.column_stack([X, s1, ctx])
             if rows.size == len(s1):
                 s = m.temporal.classifier.predict_proba(Z)

@@ -5,6 +5,8 @@ training a classifier on them only teaches it the label noise around them (the
 automatic labels of leg_tracker's bags mark tiny and very wide clusters as legs).
 The gate is applied to every segment alike — training rows, test rows and live
 scans — so a gated positive is a miss, never silently dropped from an evaluation.
+A gated segment's final score is :data:`GATED_SCORE` (−∞), never detected whatever
+the threshold.
 """
 
 from __future__ import annotations
@@ -31,3 +33,8 @@ class GateConfig(ConfigModel):
 
 
 LEG_GATE = GateConfig(min_points=4, min_width=0.05, max_width=0.45)
+
+GATED_SCORE = float("-inf")
+"""The final score of a segment the gate stops: below every threshold, a forest's 0.5 and an SVDD's
+negative ones alike (inside a temporal model the first-stage score of such a segment is 0, a valid
+feature value)."""

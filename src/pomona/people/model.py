@@ -22,7 +22,7 @@ import numpy as np
 from pomona.config import validate
 from pomona.errors import ModelError
 from pomona.people.forest import ForestArrays
-from pomona.people.gate import GateConfig
+from pomona.people.gate import GATED_SCORE, GateConfig
 from pomona.people.preprocess import PreprocessConfig
 from pomona.people.segment import SegmentConfig
 from pomona.people.svdd import SVDD
@@ -93,7 +93,7 @@ class PersonModel:
         return s
 
     def score_dataset(self, data, rows: np.ndarray | None = None) -> np.ndarray:
-        """Final scores of ``rows`` of a :class:`~pomona.people.dataset.SegmentDataset` (all by default).
+        """Final scores of ``rows`` of a :class:`~pomona.people.dataset.SegmentDataset` (all by default; gated: −∞).
 
         The temporal stage needs the other segments of the same and earlier scans: it
         is computed over the whole dataset, then ``rows`` are taken (the dataset must
@@ -104,11 +104,12 @@ class PersonModel:
         X = columns(data, self.feature_names)
         if self.temporal is None:
             rows = np.arange(len(data)) if rows is None else np.asarray(rows)
-            return self.first_stage(X[rows], data.size[rows], data.width[rows])
+            s = self.first_stage(X[rows], data.size[rows], data.width[rows])
+            return np.where(self.gate.passes(data.size[rows], data.width[rows]), s, GATED_SCORE)
         s1 = self.first_stage(X, data.size, data.width)
         ctx = dataset_columns(data.centroid, s1, data.recording, data.scan, data.stamp_ns, self.temporal.config)
         ok = self.gate.passes(data.size, data.width)
-        s = np.where(ok, self.temporal.score(X, s1, ctx) if len(data) else np.zeros(0), 0.0)
+        s = np.where(ok, self.temporal.score(X, s1, ctx) if len(data) else np.zeros(0), GATED_SCORE)
         return s if rows is None else s[np.asarray(rows)]
 
     def save(self, path: str | Path) -> Path:

@@ -15,8 +15,14 @@ with ``K(x, z) = exp(−‖x − z‖² / σ²)``. It is a convex QP. Two solver
 (default) — sequential minimal optimisation over ``β = α'`` (box ``[0, C₊]`` for
 targets, ``[−C₋, 0]`` for negatives, ``Σβ = 1``), moving the maximal violating pair
 in closed form each step (first index by the gradient, second by the largest
-second-order decrease, as LIBSVM), O(n) per step with the kernel matrix held once — and
-``osqp``, the general solver OSQP through ``qpsolvers``, against which SMO is tested. The centre is ``a = Σ α'_i φ(x_i)``; ``R²`` is the squared
+second-order decrease, as LIBSVM), O(n) per step with the kernel matrix held once,
+interleaved near the optimum with active-set *face steps* (the exact minimiser over
+the free variables, one linear solve, then rank-one downdates as variables reach a
+bound): on near-duplicate segments and narrow kernels the Gaussian kernel matrix is
+nearly singular (condition ~10⁸) and plain SMO needs hundreds of thousands of steps
+to close the last 10⁻⁴ of its KKT gap; the face steps cut that 3–8× with the same
+stopping rule — and ``osqp``, the general solver OSQP through ``qpsolvers``, against
+which SMO is tested. The centre is ``a = Σ α'_i φ(x_i)``; ``R²`` is the squared
 distance of the unbounded support vectors (``0 < α < C``); a point is a target
 when the decision value ``f(z) = R² − ‖φ(z) − a‖²`` is ≥ 0.
 """
@@ -138,14 +144,30 @@ def dual_objective(K: np.ndarray, beta: np.ndarray) -> float:
     return float(beta @ K @ beta - np.diag(K) @ beta)
 
 
-def _smo(K: np.ndarray, yy: np.ndarray, ub: np.ndarray, tol: float, max_iter: int = 2_000_000) -> np.ndarray:
-    """Minimise ``βᵀKβ − diag(K)ᵀβ`` s.t. ``Σβ = 1`` and the boxes; returns β (= y·α)."""
+def _smo(K: np.ndarray, yy: np.ndarray, ub: np.ndarray, tol: float, max_iter: int = 2_000_000,
+         polish_every: int | None = None, polish_below: float = 1e-3) -> np.ndarray:
+    """Minimise ``βᵀKβ − diag(K)ᵀβ`` s.t. ``Σβ = 1`` and the boxes; returns β (= y·α).
+
+    SMO steps (maximal violating pair, second-order choice of the second index) are
+    interleaved, every ``polish_every`` steps (default ``max(200, n/2)``), with a
+    *face step* (:func:`_face_step`): the exact minimiser over the current free
+    variables with the others held at their bounds, taken as far as the box allows.
+    Plain SMO creeps towards that point in many tiny steps when the kernel is
+    ill-conditioned (near-duplicate segments, a narrow σ); the face step gets there in
+    one linear solve. A face step is kept only if it is feasible and does not
+    increase the objective (else it is undone and tried half as often), and the
+    stopping rule is SMO's own (the largest KKT violation ``max_down g − min_up g``
+    below ``tol``), so the optimum reached is the same.
+    """
+    n = len(yy)
     lo = np.where(yy > 0, 0.0, -ub)
     hi = np.where(yy > 0, ub, 0.0)
     beta = np.where(yy > 0, 1.0 / np.sum(yy > 0), 0.0)  # feasible: C₊ ≥ 1/n₊ was checked
     diag = np.diag(K).copy()
     g = 2.0 * K @ beta - diag
     eps = 1e-12
+    every = polish_every if polish_every is not None else max(200, n // 2)
+    since = 0
     for _ in range(max_iter):
         up = beta < hi - eps
         down = beta > lo + eps
@@ -155,8 +177,16 @@ def _smo(K: np.ndarray, yy: np.ndarray, ub: np.ndarray, tol: float, max_iter: in
         i = int(np.argmin(gi))
         gap = g - g[i]  # > 0 for a j worth decreasing
         cand = down & (gap > 0)
-        if not cand.any() or np.max(np.where(down, g, -np.inf)) - g[i] < tol:
+        viol = np.max(np.where(down, g, -np.inf)) - g[i]
+        if not cand.any() or viol < tol:
             break
+        since += 1
+        if every and since >= every and viol < polish_below:
+            since = 0
+            if _face_step(K, diag, beta, lo, hi, eps):
+                g = 2.0 * K @ beta - diag
+                continue
+            every *= 2  # it did not help here: try less often
         # second-order choice of j (Fan, Chen & Lin 2005): the largest decrease gap² / curvature
         a = np.maximum(2.0 * (diag[i] + diag - 2.0 * K[i]), 1e-12)
         j = int(np.argmax(np.where(cand, gap * gap / a, -np.inf)))
@@ -169,6 +199,95 @@ def _smo(K: np.ndarray, yy: np.ndarray, ub: np.ndarray, tol: float, max_iter: in
     else:
         raise ModelError("SMO did not converge")
     return beta
+
+
+def _face_step(K: np.ndarray, diag: np.ndarray, beta: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+               eps: float, max_solves: int = 500) -> bool:
+    """Active-set steps on the face of the free variables (``beta`` moved in place); True if it moved.
+
+    With ``F`` the free variables and ``H`` the others (held at their bounds), the
+    face minimiser solves the symmetric KKT system
+    ``[2K_FF  1; 1ᵀ  0] [β_F; λ] = [diag_F − 2K_FH β_H; 1 − Σβ_H]``. The objective is
+    convex, so an exact line search along the direction to that point never
+    increases it; the step stops at the box, the variables that reach their bound
+    join ``H`` and the smaller face is solved again — its inverse by a rank-one
+    downdate of the last one, O(|F|²) — until a step lands inside the box. The
+    result is kept only if it is feasible and no worse than the start (a nearly
+    singular face can make the solve inaccurate); otherwise ``beta`` is restored.
+    """
+    free = np.flatnonzero((beta > lo + eps) & (beta < hi - eps))
+    m = len(free)
+    if m < 2:
+        return False
+    start = beta.copy()
+    A = np.zeros((m + 1, m + 1))
+    A[:m, :m] = 2.0 * K[np.ix_(free, free)]
+    A[:m, m] = A[m, :m] = 1.0
+    try:
+        B = np.linalg.inv(A)
+    except np.linalg.LinAlgError:
+        return False
+    if not np.all(np.isfinite(B)):
+        return False
+    held = np.ones(len(beta), bool)
+    held[free] = False
+    rhs = np.empty(m + 1)
+    rhs[:m] = diag[free] - 2.0 * K[np.ix_(free, np.flatnonzero(held))] @ beta[held]
+    rhs[m] = 1.0 - beta[held].sum()
+    alive = np.arange(m + 1)  # rows of A still in the system (the last is λ's)
+    moved = False
+    for _ in range(max_solves):
+        f = free[alive[:-1]]
+        if len(f) < 2:
+            break
+        sol = B @ rhs[alive]
+        d = sol[:-1] - beta[f]
+        d -= d.mean()  # Σd = 0 exactly: Σβ = 1 holds along the step whatever the solve's round-off
+        if not np.all(np.isfinite(d)) or np.abs(d).max() < 1e-15:
+            break
+        grad = 2.0 * (K[f] @ beta) - diag[f]
+        slope = float(grad @ d)
+        curv = float(d @ K[np.ix_(f, f)] @ d)
+        if slope >= 0 or curv <= 0:
+            break
+        with np.errstate(divide="ignore", invalid="ignore"):
+            room = np.where(d > 0, (hi[f] - beta[f]) / d, np.where(d < 0, (lo[f] - beta[f]) / d, np.inf))
+        tau = min(-slope / (2.0 * curv), float(room.min()))  # exact line search, then the box
+        if tau <= 0:
+            break
+        beta[f] = np.clip(beta[f] + tau * d, lo[f], hi[f])
+        moved = True
+        hit = room <= tau * (1 + 1e-12)
+        if not hit.any():
+            break
+        k = f[hit]
+        beta[k] = np.where(d[hit] > 0, hi[k], lo[k])  # exactly on the bound that stopped the step
+        # the held variables' pull on the rest of the face, and the sum constraint
+        keep_rows = alive[:-1][~hit]
+        rhs[keep_rows] -= 2.0 * K[np.ix_(free[keep_rows], k)] @ beta[k]
+        rhs[m] -= beta[k].sum()
+        singular = False
+        for r in np.flatnonzero(hit)[::-1]:  # rank-one downdates of the inverse, one removed row at a time
+            piv = B[r, r]
+            if abs(piv) < 1e-14:
+                singular = True
+                break
+            B = B - np.outer(B[:, r], B[r, :]) / piv
+            B = np.delete(np.delete(B, r, 0), r, 1)
+            alive = np.delete(alive, r)
+        if singular:
+            break
+    if not moved:
+        return False
+    rest = np.flatnonzero((beta > lo + eps) & (beta < hi - eps))
+    if len(rest):  # Σβ = 1 to the last bit (the clipping and the snapping to bounds leave round-off)
+        beta[rest] += (1.0 - beta.sum()) / len(rest)
+    # a nearly singular face can make the solve inaccurate: keep the result only if it is feasible and no worse
+    ok = (np.all(beta >= lo - 1e-15) and np.all(beta <= hi + 1e-15) and abs(beta.sum() - 1.0) < 1e-12
+          and dual_objective(K, beta) <= dual_objective(K, start))
+    if not ok:
+        beta[:] = start
+    return bool(ok)
 
 
 def _osqp(K: np.ndarray, yy: np.ndarray, ub: np.ndarray) -> np.ndarray:

@@ -84,7 +84,7 @@ def choose_threshold(y: np.ndarray, s: np.ndarray, rule: str) -> float:
         raise ModelError("choosing a threshold needs both classes in the out-of-fold scores")
     order = np.argsort(-s, kind="stable")
     ss, yy = s[order], y[order]
-    last = np.r_[np.flatnonzero(np.diff(ss) != 0), len(ss) - 1]  # cut after each distinct value
+    last = np.r_[np.flatnonzero(ss[1:] != ss[:-1]), len(ss) - 1]  # cut after each distinct value (−∞ safe)
     tp = np.cumsum(yy)[last]
     fp = (last + 1) - tp
     pos = yy.sum()
@@ -207,7 +207,7 @@ def train_model(data: SegmentDataset, names: tuple[str, ...], params: TrainParam
             model.threshold = float(params.threshold)
     if rule is not None:
         lab = y >= 0
-        model.threshold = choose_threshold(y[lab], oof[lab], rule)
+        model.threshold = choose_threshold(y[lab], np.where(ok, oof, -np.inf)[lab], rule)
         meta["threshold_rule"] = rule
     return model
 
