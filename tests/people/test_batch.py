@@ -118,7 +118,8 @@ def test_detect_batch_equals_person_detector(model, simulated):
         assert len(got) == len(scans)
         for a, b in zip(expect, got):
             assert_same_detections(a, b)
-    low = [PersonDetector(m, threshold=0.05).detect(s) for s in scans[:6]]
+    det_low = PersonDetector(m, threshold=0.05)  # one detector: a temporal model remembers the scans before
+    low = [det_low.detect(s) for s in scans[:6]]
     for a, b in zip(low, detect_batch(scans[:6], m, threshold=0.05)):
         assert_same_detections(a, b)
 

@@ -15,7 +15,8 @@ from tests.conftest import REAL_DATA
 def test_shipped_models_load_by_name():
     torso, legs = PersonModel.load("torso"), PersonModel.load("legs")
     assert torso.kind == legs.kind == "forest"
-    assert len(torso.feature_names) == 20 and len(legs.feature_names) == 14
+    assert len(torso.feature_names) == 20 and len(legs.feature_names) == 22
+    assert legs.temporal is not None and legs.metadata["target"] == "legs" and legs.gate.min_points == 4
     assert legs.segment.delta == pytest.approx(0.13) and torso.segment.delta == pytest.approx(0.20)
     assert torso.preprocess.fov_min_deg == -90 and legs.preprocess.fov_min_deg is None
     with pytest.raises(ModelError, match="shipped: legs, torso"):

@@ -10,9 +10,10 @@
   1.1 m and fires about once per scan on real ones (``benchmarks/bench_trees.py``).
 * ``legs`` — the real leg_tracker bags (``../shared/data/real/leg_tracker``): the
   six ``positive_*_extracted`` bags labelled by ``/leg_cluster_positions`` (0.15 m)
-  and ``negative_2.bag``'s three lasers as negatives, δ = 0.13 m (leg_tracker's
-  cluster distance), the full 270° field of view, a 20-tree forest on the fourteen
-  seed-002 features.
+  and ``negative_2.bag``'s three lasers as negatives, trained with the legs recipe
+  of :mod:`pomona.people.recipes` (δ = 0.13 m, the full field of view, the leg gate,
+  22 features, unweighted 100-tree forests with a temporal second stage, best-F1
+  threshold); its metadata says ``target: legs``, so trackers pair its detections.
 
 Run: ``python -m pomona.people.shipped --out src/pomona/models [--real-data DIR] [--only torso|legs]``.
 """
@@ -24,11 +25,9 @@ import tempfile
 from pathlib import Path
 
 from pomona.people.config import StageConfig
-from pomona.people.dataset import SegmentDataset, dataset_from_labels, dataset_from_truth
+from pomona.people.dataset import SegmentDataset, dataset_from_truth
 from pomona.people.features import resolve_feature_names
 from pomona.people.model import PersonModel
-from pomona.people.preprocess import PreprocessConfig
-from pomona.people.segment import SegmentConfig
 from pomona.people.train import TrainParams, train_model
 
 SHIPPED_DIR = Path(__file__).resolve().parents[1] / "models"
@@ -96,19 +95,16 @@ def build_torso(out: Path, duration: float = 20.0) -> PersonModel:
 
 
 def build_legs(out: Path, real: Path) -> PersonModel:
-    """Label the leg_tracker bags, train and save the ``legs`` model."""
-    names = resolve_feature_names("arras")
-    pre = PreprocessConfig(fov_min_deg=None, fov_max_deg=None)
-    seg = SegmentConfig(delta=0.13)
-    legs = real / "leg_tracker"
-    parts = [dataset_from_labels(legs / f"positive_{k}_extracted.bag", names, radius=0.15, preprocess_cfg=pre,
-                                 segment_cfg=seg) for k in (1, 2, 3, 4, 6, 7)]
-    parts += [dataset_from_labels(legs / "negative_2.bag", names, scan_topic=t, all_negative=True, preprocess_cfg=pre,
-                                  segment_cfg=seg) for t in ("/left_scan", "/rear_scan", "/right_scan")]
-    data = SegmentDataset.concat(parts)
-    model = train_model(data, names, TrainParams(classifier="forest", trees=20), pre, seg,
-                        metadata={"name": "legs", "source": "leg_tracker bags (Angus Leigh, BSD-3-Clause): "
-                                  "positive_{1,2,3,4,6,7}_extracted + negative_2", "sensor": "2D laser at leg height"})
+    """Label the leg_tracker bags and train the ``legs`` model with :mod:`pomona.people.recipes`' legs recipe."""
+    from pomona.people.recipes import legs_dataset, legs_features, legs_params, legs_stages
+
+    data = legs_dataset(real / "leg_tracker")
+    pre, seg = legs_stages()
+    model = train_model(data, legs_features(), legs_params(), pre, seg,
+                        metadata={"name": "legs", "target": "legs",
+                                  "source": "leg_tracker bags (Angus Leigh, BSD-3-Clause): "
+                                  "positive_{1,2,3,4,6,7}_extracted + negative_2", "sensor": "2D laser at leg height",
+                                  "recipe": "pomona.people.recipes.legs_params"})
     model.save(out)
     return model
 
