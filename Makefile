@@ -3,6 +3,7 @@ PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.pomona-installed
+PEERS  := $(VENV)/.peers-installed
 DEMO_OUT ?= demo_out
 export MUJOCO_GL ?= osmesa
 export PYOPENGL_PLATFORM ?= osmesa
@@ -32,15 +33,18 @@ test: sysdeps $(STAMP)
 test-fast: $(STAMP)
 	$(BIN)/python -m pytest -q -m "not slow"
 
-bench: $(STAMP)
+# The quick benchmarks; bench_legs.py (~30 min) and bench_torso.py (~11 min) run by hand (BENCHMARKS.md).
+bench: $(STAMP) $(PEERS)
 	$(BIN)/python benchmarks/bench_sim.py
 	$(BIN)/python benchmarks/bench_read.py
 	$(BIN)/python benchmarks/bench_people.py
-	$(BIN)/python benchmarks/bench_torso.py
+	$(BIN)/python benchmarks/bench_trees.py --sim
+	$(BIN)/python benchmarks/bench_tracker.py
+	$(BIN)/python benchmarks/bench_tracking.py
+	$(BIN)/python benchmarks/bench_pipeline_real.py
 
 # Peer trackers for benchmarks/bench_tracking.py only (never imported by pomona). norfair
 # pins numpy<2 and rich<15 without needing them; --no-deps keeps the venv's numpy 2.
-PEERS := $(VENV)/.peers-installed
 $(PEERS): $(STAMP)
 	$(BIN)/python -m pip install -q --disable-pip-version-check --no-deps norfair==2.3.0 filterpy==1.4.5 motpy==0.0.10
 	@touch $(PEERS)

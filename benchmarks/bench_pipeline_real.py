@@ -3,8 +3,7 @@
 The six ``positive_*_extracted.bag`` of ``../shared/data/real/leg_tracker`` (topic
 ``/training_scan``, 768 beams, 1,204 scans) through
 ``PeopleTracker(model, PeopleTrackerConfig(pair_legs=True))`` with the legs model
-(``--model``: default ``/tmp/legs/legs100.npz`` while it exists, else the shipped
-``legs``). CPU time (``time.process_time``), best of ``--repeat`` runs, one scan at a
+(``--model``: default the shipped ``legs``). CPU time (``time.process_time``), best of ``--repeat`` runs, one scan at a
 time as live:
 
 * ``read`` — the bags into ``pomona.types.LaserScan`` (Pomona's reader);
@@ -35,7 +34,6 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 LEG = REPO.parent / "shared" / "data" / "real" / "leg_tracker"
 TOPIC = "/training_scan"
-DEFAULT_MODEL = Path("/tmp/legs/legs100.npz")
 
 
 def read_scans(bags: list[Path]) -> list:
@@ -167,8 +165,8 @@ def same_frames(a, b) -> bool:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--model", default=str(DEFAULT_MODEL) if DEFAULT_MODEL.is_file() else "legs",
-                        help="legs model file or shipped name (default: /tmp/legs/legs100.npz if present, else legs)")
+    parser.add_argument("--model", default="legs",
+                        help="legs model file or shipped name (default: legs)")
     parser.add_argument("--data", type=Path, default=LEG, help="folder of the leg_tracker bags")
     parser.add_argument("--repeat", type=int, default=3, help="runs per measurement (best is reported)")
     parser.add_argument("--no-reference", action="store_true", help="do not time the path as it was")
