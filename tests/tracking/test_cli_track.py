@@ -38,3 +38,11 @@ def test_track_errors_are_one_line(tmp_path):
     res = runner.invoke(app, ["people", "track", str(tmp_path / "none.bag"), "--model", "legs", "--out",
                               str(tmp_path / "t.csv"), "--set", "tracker.nope=1"])
     assert res.exit_code == 2 and "nope" in res.output
+
+
+def test_bad_zone_and_line_are_one_line_errors(tmp_path):
+    for setting, words in (("zone=[[0,0],[1,1]]", "three finite [x, y] vertices"),
+                           ("line=[[0,0],[0,0]]", "two different finite points")):
+        res = runner.invoke(app, ["people", "track", str(tmp_path / "none.bag"), "--model", "legs", "--out",
+                                  str(tmp_path / "t.csv"), "--set", setting])
+        assert res.exit_code == 2 and words in res.output and "Traceback" not in res.output, res.output

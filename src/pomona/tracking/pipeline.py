@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from pydantic import Field
+from pydantic import Field, field_validator
 
 from pomona.config import ConfigModel
 from pomona.tracking.config import TrackerConfig
@@ -41,6 +41,21 @@ class PeopleTrackerConfig(ConfigModel):
     unpaired: str = Field("keep", pattern="^(keep|drop)$", description="single legs: keep (half score) or drop")
     zone: list[list[float]] | None = Field(None, description="counting polygon [[x, y], …] in the fixed frame (m)")
     line: list[list[float]] | None = Field(None, description="counting line [[x1, y1], [x2, y2]] in the fixed frame (m)")
+
+    @field_validator("zone")
+    @classmethod
+    def _zone(cls, v: list[list[float]] | None) -> list[list[float]] | None:
+        if v is not None and (len(v) < 3 or any(len(p) != 2 for p in v) or not np.isfinite(np.array(v, float)).all()):
+            raise ValueError("a zone needs at least three finite [x, y] vertices")
+        return v
+
+    @field_validator("line")
+    @classmethod
+    def _line(cls, v: list[list[float]] | None) -> list[list[float]] | None:
+        if v is not None and (len(v) != 2 or any(len(p) != 2 for p in v) or not np.isfinite(np.array(v, float)).all()
+                              or v[0] == v[1]):
+            raise ValueError("a line is two different finite points [[x1, y1], [x2, y2]]")
+        return v
 
 
 @dataclass
