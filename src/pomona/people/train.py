@@ -151,6 +151,18 @@ def _predict(clf: SVDD | ForestArrays, Z: np.ndarray) -> np.ndarray:
     return clf.decision_function(Z) if isinstance(clf, SVDD) else clf.predict_proba(Z)
 
 
+def _out_of_fold(fold: np.ndarray, ok: np.ndarray, fit_rows: np.ndarray, y_fit: np.ndarray, k: int,
+                 fit_predict) -> np.ndarray:
+    """Scores of every gated-in row from ``fit_predict(train_rows, test_rows)`` fitted on the other inner folds (0 elsewhere)."""
+    oof = np.zeros(len(fold))
+    for g in range(k):
+        test = np.flatnonzero((fold == g) & ok)
+        train = fit_rows[fold[fit_rows] != g]
+        if len(test) and len(train) and y_fit[train].min() != y_fit[train].max():
+            oof[test] = fit_predict(train, test)
+    return oof
+
+
 def train_model(data: SegmentDataset, names: tuple[str, ...], params: TrainParams, pre: PreprocessConfig,
                 seg: SegmentConfig, rows: np.ndarray | None = None, metadata: dict | None = None) -> PersonModel:
     """Fit the classifier on ``rows`` of ``data`` (all by default) with features ``names``.
@@ -179,12 +191,8 @@ def train_model(data: SegmentDataset, names: tuple[str, ...], params: TrainParam
         model.threshold = model.threshold if params.threshold is None else float(params.threshold)
         return model
     fold = inner_folds(sub, params)
-    oof = np.zeros(len(sub))
-    for g in range(params.inner_folds):
-        test = np.flatnonzero((fold == g) & ok)
-        train = fit_rows[fold[fit_rows] != g]
-        if len(test) and len(train) and y_fit[train].min() != y_fit[train].max():
-            oof[test] = _predict(fitter.fit(train, params.inner_trees), fitter.Z[test])
+    oof = _out_of_fold(fold, ok, fit_rows, y_fit, params.inner_folds,
+                       lambda train, test: _predict(fitter.fit(train, params.inner_trees), fitter.Z[test]))
     if params.temporal is not None:
         cfg = params.temporal
         ctx = dataset_columns(sub.centroid, oof, sub.recording, sub.scan, sub.stamp_ns, cfg)
@@ -194,15 +202,9 @@ def train_model(data: SegmentDataset, names: tuple[str, ...], params: TrainParam
         model.threshold = 0.5
         meta["temporal"] = True
         if rule is not None:
-            oof2 = np.zeros(len(sub))
-            for g in range(params.inner_folds):
-                test = np.flatnonzero((fold == g) & ok)
-                train = fit_rows[fold[fit_rows] != g]
-                if len(test) and len(train) and y_fit[train].min() != y_fit[train].max():
-                    f = train_forest(F2[train], y_fit[train], n_trees=params.inner_trees, class_weight=params.class_weight,
-                                     seed=params.seed)
-                    oof2[test] = f.predict_proba(F2[test])
-            oof = oof2
+            oof = _out_of_fold(fold, ok, fit_rows, y_fit, params.inner_folds, lambda train, test: train_forest(
+                F2[train], y_fit[train], n_trees=params.inner_trees, class_weight=params.class_weight,
+                seed=params.seed).predict_proba(F2[test]))
         elif params.threshold is not None:
             model.threshold = float(params.threshold)
     if rule is not None:
