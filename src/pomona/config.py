@@ -49,19 +49,30 @@ def yaml_problem(exc: yaml.YAMLError) -> str:
 
 
 def apply_overrides(data: Mapping[str, Any], overrides: Iterable[str]) -> dict[str, Any]:
-    """Return a deep copy of ``data`` with each ``a.b=c`` override applied (creating nested maps)."""
+    """Return a deep copy of ``data`` with each ``a.b=c`` override applied (creating nested maps).
+
+    A numeric part indexes a list: ``walkers.0.speed=1.5`` sets the first walker's speed.
+    """
     out = _deep_copy(data)
     for text in overrides:
         path, value = parse_override(text)
-        node = out
-        for part in path[:-1]:
-            child = node.get(part)
-            if child is None:
-                child = node[part] = {}
-            elif not isinstance(child, dict):
+        node: Any = out
+        for i, part in enumerate(path):
+            if isinstance(node, list):
+                if not part.lstrip("-").isdigit() or not -len(node) <= int(part) < len(node):
+                    raise ConfigError(f"override {text!r}: {part!r} is not an index of a list of {len(node)}")
+                key: Any = int(part)
+            else:
+                key = part
+            if i == len(path) - 1:
+                node[key] = value
+                break
+            child = node[key] if isinstance(node, list) else node.get(key)
+            if child is None and not isinstance(node, list):
+                child = node[key] = {}
+            elif not isinstance(child, (dict, list)):
                 raise ConfigError(f"override {text!r}: {part!r} is a value, not a section")
             node = child
-        node[path[-1]] = value
     return out
 
 

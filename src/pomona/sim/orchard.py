@@ -61,21 +61,22 @@ def layout_trees(cfg: OrchardConfig, rng: np.random.Generator) -> tuple[list[flo
         while x <= cfg.start_x + cfg.row_length:
             face = (1 if idx % 2 else -1) if cfg.trellis == "V" else 0
             if rng.uniform() >= cfg.missing_tree_prob:
-                trees.append(
-                    TreeSpec(
-                        id=len(trees),
-                        row=r,
-                        index=idx,
-                        x=x,
-                        y=y + face * cfg.v_face_offset + float(rng.normal(0, 0.03)),
-                        face=face,
-                        lean=float(face * np.radians(cfg.v_lean_deg)),
-                        trunk_radius=float(rng.uniform(*cfg.trunk_radius)),
-                        trunk_height=float(rng.uniform(*cfg.trunk_height)),
-                        crown_height=float(rng.uniform(*cfg.crown_height)),
-                        crown_radius=float(rng.uniform(*cfg.crown_radius)),
-                    )
+                tree = TreeSpec(
+                    id=len(trees),
+                    row=r,
+                    index=idx,
+                    x=x,
+                    y=y + face * cfg.v_face_offset + float(rng.normal(0, 0.03)),
+                    face=face,
+                    lean=float(face * np.radians(cfg.v_lean_deg)),
+                    trunk_radius=float(rng.uniform(*cfg.trunk_radius)),
+                    trunk_height=float(rng.uniform(*cfg.trunk_height)),
+                    crown_height=float(rng.uniform(*cfg.crown_height)),
+                    crown_radius=float(rng.uniform(*cfg.crown_radius)),
                 )
+                # a tree in a cross alley is drawn (the streams stay put) but not planted
+                if not any(abs(x - cx) < w / 2 for cx, w in cfg.cross_alleys):
+                    trees.append(tree)
             idx += 1
             x += float(rng.uniform(*cfg.plant_spacing))
     return ys, trees

@@ -176,7 +176,8 @@ class Simulation:
         return out
 
 
-def _world_msg(sim: Simulation, stamp: int):
+def world_msg(sim: Simulation, stamp: int):
+    """The latched ``/truth/world`` message: trees and objects of the run."""
     t = get_typestore().types
     trees = [t["pomona_msgs/msg/TreeTruth"](
         id=tr.id, row=tr.row, index=tr.index, x=tr.x, y=tr.y, z=float(sim.world.terrain.height(tr.x, tr.y)),
@@ -198,7 +199,8 @@ def _beams_msg(raw: RawScan, stamp: int, frame: str):
         true_range=raw.true_range, flags=raw.flags)
 
 
-def _people_msg(people: list[dict], stamp: int, frame: str):
+def people_msg(people: list[dict], stamp: int, frame: str):
+    """A ``/truth/people`` message from :meth:`Simulation.people_truth` rows."""
     t = get_typestore().types
     msgs = [t["pomona_msgs/msg/PersonTruth"](
         id=p["id"], torso_center=to_ros.point_msg(p["centre_laser"]), torso_center_map=to_ros.point_msg(p["centre_map"]),
@@ -279,7 +281,7 @@ def _record(sim: Simulation, bag: BagWriter, cameras: list, summary: SimSummary,
     mount = Pose3D(sim.mount_t, matrix_to_quat(sim.mount_r))
     static = [Transform(t0ns, "base_link", frame, mount, static=True)] + [c.static_transform(t0ns) for c in cameras]
     bag.write("/tf_static", t0ns, to_ros.tf_message(static))
-    bag.write("/truth/world", t0ns, _world_msg(sim, t0ns))
+    bag.write("/truth/world", t0ns, world_msg(sim, t0ns))
     k_next = 0
 
     def flush(until_ns: int) -> None:
@@ -315,7 +317,7 @@ def _record(sim: Simulation, bag: BagWriter, cameras: list, summary: SimSummary,
                          time_increment=p.time_increment)
         bag.write("/scan", log, to_ros.laserscan_msg(scan))
         bag.write("/truth/beams", log, _beams_msg(raw, stamp, frame))
-        bag.write("/truth/people", log, _people_msg(sim.people_truth(float(t0), raw), stamp, frame))
+        bag.write("/truth/people", log, people_msg(sim.people_truth(float(t0), raw), stamp, frame))
         if controller is not None:  # closed loop: the command holds from this scan's arrival
             sim.traj.command = tuple(float(c) for c in controller(scan, float(t0) + sim.lidar.scan_duration))
         classes.update(dict(zip(*np.unique(raw.label, return_counts=True))))

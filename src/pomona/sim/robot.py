@@ -54,7 +54,10 @@ class DiffDrive:
         v_des, w_des = self._queue.popleft()
         v_des = float(np.clip(v_des, -cfg.max_speed, cfg.max_speed))
         w_des = float(np.clip(w_des, -cfg.max_yaw_rate, cfg.max_yaw_rate))
-        dv = np.clip(v_des - st.v, -cfg.max_accel * dt, cfg.max_accel * dt)
+        decel = cfg.max_accel if cfg.max_decel is None else cfg.max_decel
+        # braking: the speed's magnitude falls by up to max_decel, rises by up to max_accel
+        up = (v_des - st.v) * np.sign(st.v or v_des) > 0
+        dv = np.clip(v_des - st.v, -(cfg.max_accel if up else decel) * dt, (cfg.max_accel if up else decel) * dt)
         dw = np.clip(w_des - st.w, -4 * cfg.max_accel * dt, 4 * cfg.max_accel * dt)
         v, w = st.v + float(dv), st.w + float(dw)
         x, y, yaw = _integrate(st.x, st.y, st.yaw, v, w, dt)

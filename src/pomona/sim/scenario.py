@@ -51,6 +51,9 @@ class OrchardConfig(ConfigModel):
     posts_every: int = Field(0, ge=0, description="a trellis post every N trees (0: none)")
     post_height: float = Field(2.8, gt=0)
     missing_tree_prob: float = Field(0.0, ge=0, le=1)
+    cross_alleys: list[tuple[float, float]] = Field(
+        default_factory=list, description="(x centre, width) of gaps across every row: no trunk within width/2 of "
+        "x, so people can cross between lanes at a known place (seed 001 §3.2.4 distractors)")
     trellis: Literal["none", "I", "V"] = Field("none", description="seed 003: I-trellis (one face) or V-trellis (two)")
     v_face_offset: float = Field(0.25, ge=0, description="V-trellis: each face's offset from the row line at the ground")
     v_lean_deg: float = Field(20.0, ge=0, le=60, description="V-trellis: lean of trunks and posts away from the row line")
@@ -103,6 +106,36 @@ class WalkerConfig(ConfigModel):
     appear: bool = Field(True, description="present before start_time (False: appears at start_time)")
     leave: bool = Field(False, description="vanish after reaching the last waypoint")
     reflectivity: float | None = Field(None, ge=0.02, le=1.0, description="clothing; None draws one")
+    body_like: int | None = Field(None, description="look-alike: the exact body (sizes, reflectivity) of the walker "
+                                  "with this id (seed 001 §3.2.4: visually similar distractors)")
+
+    @model_validator(mode="after")
+    def _check_body_like(self) -> WalkerConfig:
+        if self.body_like is not None and self.reflectivity is not None:
+            raise ValueError("body_like copies the reflectivity too: give body_like or reflectivity, not both")
+        if self.body_like is not None and self.body_like == self.id:
+            raise ValueError(f"walker {self.id} cannot look like itself (body_like)")
+        return self
+
+
+class MoverConfig(ConfigModel):
+    """A moving obstacle (seed 001 §3.2.4: obstacles appear in front of the robot; §2.2.2: fruit crates).
+
+    Its kinematics are a walker's (:class:`WalkerConfig` semantics): waypoints at
+    ``speed``, ``pauses``, ``start_time``, ``appear``/``leave``; sizes as
+    :class:`ClutterItem`. ``yaw_deg`` None turns the object to its direction of travel.
+    """
+
+    kind: Literal["fruit_crate", "box", "cylinder"] = "fruit_crate"
+    size: tuple[float, float, float] | None = Field(None, description="override (x, y, z) size in metres")
+    path: list[tuple[float, float]] = Field(min_length=1)
+    speed: float = Field(0.5, ge=0.0, le=3.0, description="m/s along the path (a pushed crate: ~0.3–0.8)")
+    start_time: float = Field(0.0, ge=0)
+    pauses: dict[int, float] = Field(default_factory=dict, description="waypoint index → pause (s)")
+    loop: bool = False
+    appear: bool = Field(True, description="present before start_time (False: appears at start_time)")
+    leave: bool = Field(False, description="vanish after reaching the last waypoint")
+    yaw_deg: float | None = Field(None, description="fixed yaw; None: faces the direction of travel")
 
 
 class CrowdConfig(ConfigModel):
@@ -144,6 +177,7 @@ class RobotConfig(ConfigModel):
     follow_distance: float = Field(2.0, gt=0)
     max_speed: float = Field(1.2, gt=0)
     max_accel: float = Field(1.0, gt=0)
+    max_decel: float | None = Field(None, gt=0, description="braking limit (m/s²); None: max_accel (seed 001: braking sets the 1 m stop distance)")
     max_yaw_rate: float = Field(1.5, gt=0)
     track_width: float = Field(0.9, gt=0, description="seed 000 Table 1: 900 mm")
     size: tuple[float, float, float] = (1.2, 0.9, 0.5)
@@ -193,6 +227,7 @@ class Scenario(ConfigModel):
     clutter: list[ClutterItem] = Field(default_factory=list)
     room: WallConfig | None = None
     walkers: list[WalkerConfig] = Field(default_factory=list)
+    movers: list[MoverConfig] = Field(default_factory=list, description="moving obstacles (pushed crates), seed 001")
     crowd: CrowdConfig = Field(default_factory=CrowdConfig)
     robot: RobotConfig = Field(default_factory=RobotConfig)
     lidar: LidarMount = Field(default_factory=LidarMount)

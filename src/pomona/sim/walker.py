@@ -71,6 +71,33 @@ def sample_body(rng: np.random.Generator, reflectivity: float | None = None) -> 
     )
 
 
+def resolve_bodies(cfgs: list[WalkerConfig], drawn: list[Body]) -> list[Body]:
+    """Each walker's body: its own draw, or for a look-alike (``body_like``) exactly that walker's body.
+
+    Seed 001 §3.2.4: distractors in visually similar clothing. ``drawn[i]`` is
+    walker ``i``'s own draw (every walker draws one, so a look-alike changes no
+    other walker's body). Chains (a look-alike of a look-alike) resolve to the
+    original; an unknown id or a cycle is a :class:`pomona.errors.ConfigError`.
+    """
+    from pomona.errors import ConfigError
+
+    index = {int(c.id): i for i, c in enumerate(cfgs) if c.id is not None}
+    out = []
+    for i, c in enumerate(cfgs):
+        seen = {i}
+        j = i
+        while cfgs[j].body_like is not None:
+            ref = int(cfgs[j].body_like)
+            if ref not in index:
+                raise ConfigError(f"walker {cfgs[j].id}: body_like {ref} names no walker")
+            j = index[ref]
+            if j in seen:
+                raise ConfigError(f"walker {c.id}: body_like refers back to itself")
+            seen.add(j)
+        out.append(drawn[j])
+    return out
+
+
 class WalkerScript:
     """Position, heading and gait phase of one walker as functions of time (vectorised).
 

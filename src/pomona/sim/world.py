@@ -1,10 +1,11 @@
 """Build the MuJoCo world of a scenario with ``mujoco.MjSpec`` and keep its ground-truth tables.
 
 Static geometry (ground, trees, posts, clutter, walls) sits in the world body;
-walkers and the robot are *mocap* bodies whose poses the simulator sets at every
-beam chunk, so the same model serves ray casting and rendering. For each geom the
-world keeps its class (:mod:`pomona.sim.labels`), the id of the object it belongs
-to (walker id, tree id, clutter id) and its reflectivity.
+walkers, movers (:mod:`pomona.sim.movers`) and the robot are *mocap* bodies whose
+poses the simulator sets at every beam chunk, so the same model serves ray
+casting and rendering. For each geom the world keeps its class
+(:mod:`pomona.sim.labels`), the id of the object it belongs to (walker id, tree
+id, clutter id, mover id) and its reflectivity.
 """
 
 from __future__ import annotations
@@ -16,11 +17,13 @@ import numpy as np
 from pomona.sim import labels
 from pomona.sim.camera import add_camera
 from pomona.sim.clutter import StaticPart, clutter_parts, wall_parts
+from pomona.sim.movers import MoverModel, mover_models, pose_movers
+from pomona.sim.obstacles import ObstacleTruth, mover_obstacles, static_obstacles, trunk_obstacles
 from pomona.sim.orchard import TreeSpec, branch_segments, layout_trees, leaf_mesh, low_leaf_mesh, tube_mesh
 from pomona.sim.scenario import Scenario, WalkerConfig
 from pomona.sim.terrain import Terrain
 from pomona.sim.trellis import NETTING_ID, grass_mesh, netting_mesh, trellis_parts
-from pomona.sim.walker import HIDDEN_Z, Body, WalkerScript, limb_angles, sample_body
+from pomona.sim.walker import HIDDEN_Z, Body, WalkerScript, limb_angles, resolve_bodies, sample_body
 
 LIMBS = ("leg_l", "leg_r", "arm_l", "arm_r")
 
@@ -63,6 +66,23 @@ class World:
     geom_label: np.ndarray
     geom_object: np.ndarray
     geom_reflectivity: np.ndarray
+    movers: list[MoverModel] = field(default_factory=list)
+    _static_obstacles: list[ObstacleTruth] | None = field(default=None, repr=False)
+
+    def obstacles_at(self, t: float, trunks: bool = False) -> list[ObstacleTruth]:
+        """Obstacle footprints at time ``t`` (s): every static part and the movers present then.
+
+        Static parts are clutter, walls, trellis posts and wires (``moving`` False);
+        movers are ``moving`` True. ``trunks`` adds the tree trunks (ids = tree ids,
+        kind ``trunk``). For collision and clearance scoring (seed 001 §3.2.3: the
+        robot must stop for an obstacle within 1 m ahead).
+        """
+        if self._static_obstacles is None:
+            self._static_obstacles = static_obstacles(self.statics)
+        out = list(self._static_obstacles)
+        if trunks:
+            out += trunk_obstacles(self.trees, self.terrain)
+        return out + mover_obstacles(self.movers, float(t), self.terrain)
 
     def mocap_at(self, times: np.ndarray, robot_pos: np.ndarray, robot_quat_xyzw: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Poses of every mocap body at each of ``times`` (s): ``(T, nmocap, 3)`` positions, ``(T, nmocap, 4)`` wxyz quats.
@@ -96,6 +116,7 @@ class World:
             hidden = ~present
             if hidden.any():
                 pos[np.ix_(np.flatnonzero(hidden), ids)] = (0.0, 0.0, HIDDEN_Z)
+        pose_movers(self.movers, times, self.terrain, pos, quat, quat_wxyz_yaw_pitch)
         pos[:, self.robot_mocap] = robot_pos
         rq = np.asarray(robot_quat_xyzw, float).reshape(-1, 4)
         quat[:, self.robot_mocap] = rq[:, [3, 0, 1, 2]]
@@ -145,6 +166,7 @@ def _extents(scn: Scenario, trees: list[TreeSpec], walkers: list[WalkerConfig]) 
     pts += [p for w in walkers for p in w.path]
     pts += list(scn.robot.path) + [scn.robot.start[:2]]
     pts += [(c.x, c.y) for c in scn.clutter]
+    pts += [p for m in scn.movers for p in m.path]
     if scn.room is not None:
         pts += [(scn.room.x_min, scn.room.y_min), (scn.room.x_max, scn.room.y_max)]
     arr = np.asarray(pts, float)
@@ -241,8 +263,10 @@ def build_world(scn: Scenario, rng: np.random.Generator) -> World:
     # ---- walkers: torso body (pelvis, torso, head) and four limb bodies, all mocap
     walkers: list[WalkerModel] = []
     walker_geoms: list[tuple[WalkerModel, int]] = []
-    for wc in walker_cfgs:
-        body = sample_body(rng, wc.reflectivity)
+    # every walker draws a body, in order (a look-alike's draw is then replaced), so
+    # making a walker a look-alike (body_like) changes no other walker's body
+    bodies = resolve_bodies(walker_cfgs, [sample_body(rng, wc.reflectivity) for wc in walker_cfgs])
+    for wc, body in zip(walker_cfgs, bodies):
         wm = WalkerModel(id=int(wc.id), script=WalkerScript(wc), body=body)
         colour = [0.2 + 0.6 * body.reflectivity, 0.3, 0.6, 1]
         tb = spec.worldbody.add_body()
@@ -270,6 +294,21 @@ def build_world(scn: Scenario, rng: np.random.Generator) -> World:
             add(lb, labels.PERSON, wm.id, body.reflectivity, type=mujoco.mjtGeom.mjGEOM_CAPSULE,
                 size=[radius, 0, 0], fromto=[0, 0, 0, 0, 0, -length], rgba=colour)
         walkers.append(wm)
+
+    # ---- movers: one mocap body each holding a box or cylinder (label clutter, ids MOVER_ID_BASE…)
+    movers = mover_models(scn.movers)
+    for mv in movers:
+        mb = spec.worldbody.add_body()
+        mb.name = f"mover_{mv.id}"
+        mb.mocap = True
+        mb.pos = [0, 0, HIDDEN_Z]
+        hx, hy, hz = mv.half
+        if mv.shape == "box":
+            gtype, size = mujoco.mjtGeom.mjGEOM_BOX, [hx, hy, hz]
+        else:
+            gtype, size = mujoco.mjtGeom.mjGEOM_CYLINDER, [hx, hz, 0]
+        add(mb, labels.CLUTTER, mv.id, mv.reflectivity, type=gtype, size=size, pos=[0, 0, mv.bottom + hz],
+            rgba=[0.75, 0.55, 0.3, 1])
 
     # ---- the robot: a chassis box, excluded from its own lidar
     rb = spec.worldbody.add_body()
@@ -304,10 +343,13 @@ def build_world(scn: Scenario, rng: np.random.Generator) -> World:
         wm.mocap_limbs = {limb: int(model.body_mocapid[model.body(f"walker_{wm.id}_{limb}").id]) for limb in LIMBS}
     for wm, gid in walker_geoms:
         wm.torso_geom = gid
+    for mv in movers:
+        mv.mocap = int(model.body_mocapid[model.body(f"mover_{mv.id}").id])
     robot_body = model.body("robot").id
     world = World(
         scenario=scn, model=model, data=data, terrain=terrain, row_ys=row_ys, trees=trees, statics=statics,
         walkers=walkers, robot_body=robot_body, robot_mocap=int(model.body_mocapid[robot_body]),
         geom_label=arr[:, 0].astype(np.uint8), geom_object=arr[:, 1].astype(np.int32), geom_reflectivity=arr[:, 2],
+        movers=movers,
     )
     return world
