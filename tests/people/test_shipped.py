@@ -8,7 +8,7 @@ import pytest
 from pomona.errors import ModelError
 from pomona.people.detector import PersonDetector
 from pomona.people.model import PersonModel
-from pomona.people.shipped import SHIPPED_DIR, TRUNK_SEEDS, build_legs, build_torso, trunk_scenario
+from pomona.people.shipped import RANGE_SEEDS, SHIPPED_DIR, TRUNK_SEEDS, build_legs, build_torso, trunk_scenario
 from tests.conftest import REAL_DATA
 
 
@@ -64,12 +64,14 @@ def test_trunk_scenarios_are_reproducible_and_clear_of_the_lane():
         assert 0.15 <= d <= 1.2 and t.size[2] == 3.0
         assert abs(t.y) - d / 2 >= 1.15 - 1e-9  # the worker walks within ±0.9 m of the lane's centre
         assert abs(t.x - 19.3) >= 1.0 + d / 2 - 1e-9  # clear of the walker crossing the lane
-    assert PersonModel.load("torso").metadata["source"].endswith(f"seeds {TRUNK_SEEDS}, 20 s each")
+    source = PersonModel.load("torso").metadata["source"]
+    assert f"seeds {TRUNK_SEEDS}" in source and source.endswith(f"seeds {tuple(RANGE_SEEDS)}, 20 s each")
 
 
 @pytest.mark.real
 def test_torso_model_rarely_fires_on_real_tree_trunks():
-    """benchmarks/bench_trees.py: 0.98 false detections per scan before the trunk runs, 0.11 after."""
+    """benchmarks/bench_trees.py: 0.98 false detections per scan before the trunk runs, 0.11 after, 0.24 with the
+    range runs (seeds 13–16, the worker 1.2–5.5 m away: the price of detecting a worker walking away at 3–5 m)."""
     if not (REAL_DATA / "rsise_trees" / "flying-rsise.zip").exists():
         pytest.skip("real data absent")
     from benchmarks.bench_trees import load_scans
@@ -77,7 +79,7 @@ def test_torso_model_rarely_fires_on_real_tree_trunks():
     scans = load_scans(REAL_DATA / "rsise_trees" / "flying-rsise.zip")
     det = PersonDetector("torso")
     per_scan = sum(len(det.detect(s)) for s in scans) / len(scans)
-    assert per_scan < 0.2
+    assert per_scan < 0.3
 
 
 @pytest.mark.slow

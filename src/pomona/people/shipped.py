@@ -8,6 +8,9 @@
   along both edges of the lane): the citrus trunks of ``citrus-following`` end at
   0.35–0.5 m, below the lidar, so without them the model never sees a trunk at
   1.1 m and fires about once per scan on real ones (``benchmarks/bench_trees.py``).
+  Four more runs with trunks (seeds 13–16) keep the robot 1.2, 3, 4 and 5.5 m behind the worker:
+  with the worker only ever 2 m away, the model missed a worker walking away at
+  3–5 m (score ≈ 0), which a following robot sees whenever it starts or stops.
 * ``legs`` — the real leg_tracker bags (``../shared/data/real/leg_tracker``): the
   six ``positive_*_extracted`` bags labelled by ``/leg_cluster_positions`` (0.15 m)
   and ``negative_2.bag``'s three lasers as negatives, trained with the legs recipe
@@ -35,9 +38,11 @@ TORSO_SEEDS = (1, 2, 3, 4)
 TRUNK_SEEDS = tuple(range(5, 13))
 TRUNKS_PER_RUN = 30
 TRUNK_DIAMETER = (0.15, 1.2)  # m; real eucalyptus trunks in ../shared/data/real/rsise_trees are ≈ 0.4–1 m
+RANGE_SEEDS = {13: 1.2, 14: 3.0, 15: 4.0, 16: 5.5}  # seed → follow distance (m): the worker at other ranges than 2 m
 
 
-def trunk_scenario(seed: int, n: int = TRUNKS_PER_RUN, diameter: tuple[float, float] = TRUNK_DIAMETER):
+def trunk_scenario(seed: int, n: int = TRUNKS_PER_RUN, diameter: tuple[float, float] = TRUNK_DIAMETER,
+                   overrides: tuple[str, ...] = ()):
     """``citrus-following`` with ``n`` extra tree trunks laid out by ``seed`` (negatives at lidar height).
 
     Each trunk is a 3 m cylinder of uniform random diameter, its near face 1.15–2.15 m
@@ -49,7 +54,7 @@ def trunk_scenario(seed: int, n: int = TRUNKS_PER_RUN, diameter: tuple[float, fl
 
     from pomona.sim.scenario import ClutterItem, Scenario, load_scenario
 
-    scn = load_scenario("citrus-following")
+    scn = load_scenario("citrus-following", list(overrides))
     rng = np.random.default_rng(10_000 + seed)
     items: list[ClutterItem] = []
     for _ in range(100 * n):
@@ -78,6 +83,8 @@ def build_torso(out: Path, duration: float = 20.0) -> PersonModel:
     cfg = StageConfig()
     runs = [(load_scenario("citrus-following"), seed) for seed in TORSO_SEEDS]
     runs += [(trunk_scenario(seed), seed) for seed in TRUNK_SEEDS]
+    runs += [(trunk_scenario(seed, overrides=(f"robot.follow_distance={d}",)), seed)
+             for seed, d in RANGE_SEEDS.items()]
     parts = []
     with tempfile.TemporaryDirectory() as tmp:
         for scn, seed in runs:
@@ -85,8 +92,10 @@ def build_torso(out: Path, duration: float = 20.0) -> PersonModel:
             simulate(scn, seed, bag, duration=duration)
             parts.append(dataset_from_truth(bag, names, preprocess_cfg=cfg.preprocess, segment_cfg=cfg.segment))
     data = SegmentDataset.concat(parts)
-    source = (f"pomona sim citrus-following seeds {TORSO_SEEDS} and citrus-following + {TRUNKS_PER_RUN} trunks "
-              f"({TRUNK_DIAMETER[0]:g}–{TRUNK_DIAMETER[1]:g} m) seeds {TRUNK_SEEDS}, {duration:g} s each")
+    source = (f"pomona sim citrus-following seeds {TORSO_SEEDS}, citrus-following + {TRUNKS_PER_RUN} trunks "
+              f"({TRUNK_DIAMETER[0]:g}–{TRUNK_DIAMETER[1]:g} m) seeds {TRUNK_SEEDS}, the same with the robot "
+              f"{', '.join(f'{d:g}' for d in RANGE_SEEDS.values())} m behind the worker seeds "
+              f"{tuple(RANGE_SEEDS)}, {duration:g} s each")
     model = train_model(data, names, TrainParams(classifier="forest", trees=20), cfg.preprocess, cfg.segment,
                         metadata={"name": "torso", "source": source, "sensor": "rplidar_s2 at 1.1 m"})
     model.sensor = {"profile": "rplidar_s2", "height_m": 1.1}
