@@ -20,6 +20,7 @@ import numpy as np
 from pomona.errors import InputError
 
 SCENARIO = "citrus-following"
+FOLLOW_SCENARIO = "follow-yard"
 WORKER_ID = 0
 
 
@@ -211,6 +212,12 @@ def _text(summary: dict, bag: Path, picture: Path) -> str:
     if k:
         lines.append(f"  trunks   {k['scenario']}: {k['trunks']} trunks detected, {k['true_positives']}/{k['trees']} true "
                      f"trunks within 5 cm → {k['csv']}; trunk map → {k['picture']}")
+    f = summary.get("following")
+    if f:
+        ctr = f["correct_tracking_rate"]
+        lines.append(f"  follow   {f['scenario']}: closed loop, correct tracking {'n/a' if ctr is None else f'{ctr:.2f}'}, "
+                     f"{f['collisions']} collisions, {f['emergency_stops']} emergency stops → {f['json']}; "
+                     f"trajectory → {f['picture']}")
     lines.append(f"  picture  {picture}")
     return "\n".join(lines)
 
@@ -258,6 +265,23 @@ def _trunks(out_dir: Path, seed: int, duration: float = 16.0) -> dict:
             "true_positives": total.tp if total else 0, "csv": str(out_dir / "trunks.csv"), "picture": str(picture)}
 
 
+def _following(out_dir: Path, seed: int, duration: float = 12.0) -> dict:
+    """Seeds 000/001: the robot follows the worker closed loop in ``follow-yard``; report and trajectory plot."""
+    from pomona.followsim.runner import run_follow
+    from pomona.followsim.score import score_run
+    from pomona.sim.scenario import load_scenario
+    from pomona.viz.followplot import draw_follow_run
+
+    run = run_follow(load_scenario(FOLLOW_SCENARIO), seed, duration=duration)
+    report = score_run(run)
+    (out_dir / "follow.json").write_text(json.dumps(report, indent=2, allow_nan=False) + "\n")
+    picture = draw_follow_run(run, out_dir / "follow.png", report=report,
+                              title=f"{FOLLOW_SCENARIO}, seed {seed}: closed-loop following (torso lidar at 1.1 m)")
+    return {"scenario": FOLLOW_SCENARIO, "correct_tracking_rate": report["correct_tracking_rate"],
+            "collisions": report["collisions"], "emergency_stops": report["emergency_stops"],
+            "json": str(out_dir / "follow.json"), "picture": str(picture)}
+
+
 def run_demo(out_dir: str | Path, *, seed: int = 0, duration: float = 8.0,
              progress: Callable[[int, int], None] | None = None) -> DemoResult:
     """Run the demo into ``out_dir`` (created if missing) and return what it wrote."""
@@ -281,6 +305,7 @@ def run_demo(out_dir: str | Path, *, seed: int = 0, duration: float = 8.0,
     summary["detection"] = det_summary
     summary["tracking"] = _track(bag, out_dir)
     summary["trunks"] = _trunks(out_dir, seed)
+    summary["following"] = _following(out_dir, seed)
     summary_json = out_dir / "summary.json"
     summary_json.write_text(json.dumps(summary, indent=2) + "\n")
     text = _text(summary, bag, picture)

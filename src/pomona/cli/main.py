@@ -148,6 +148,9 @@ from pomona.cli.people import app as _people_app  # noqa: E402
 app.add_typer(_people_app, name="people")
 from pomona.cli.trunks import app as _trunks_app  # noqa: E402
 app.add_typer(_trunks_app, name="trunks")
+from pomona.cli.follow import app as _follow_app  # noqa: E402
+
+app.add_typer(_follow_app, name="follow")
 
 
 if __name__ == "__main__":  # pragma: no cover

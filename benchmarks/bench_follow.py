@@ -1,0 +1,51 @@
+"""Closed-loop following at the three walking speeds of seed 001 Table 5 (issue 5 benchmark).
+
+Runs ``orchard-follow`` with the worker at 0.6, 1.0 and 1.5 m/s (seeds given), the
+robot driven by the supervisor, and prints one markdown row per run: CT/CL/WT/WL,
+correct-tracking rate while visible, localisation error, collisions, emergency
+stops, minimum robot–person distance and the supervisor's decision time per scan
+(CPU ms of ``Follower.on_scan``: detection, tracking, lock, obstacles, supervisor).
+
+    .venv/bin/python benchmarks/bench_follow.py --seeds 1 2 [--duration 75]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+from pomona.followsim.runner import run_follow
+from pomona.followsim.score import score_run
+from pomona.sim.scenario import load_scenario
+
+
+def _f(v, fmt=".3f") -> str:
+    return "–" if v is None else format(v, fmt)
+
+
+def main() -> None:
+    """Run the benchmark and print its table."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--scenario", default="orchard-follow")
+    ap.add_argument("--seeds", type=int, nargs="+", default=[1])
+    ap.add_argument("--speeds", type=float, nargs="+", default=[0.6, 1.0, 1.5])
+    ap.add_argument("--duration", type=float, default=None)
+    args = ap.parse_args()
+    print("| speed m/s | seed | scans | CT | CL | WT | WL | correct tracking | loc. error mean / p95 m | collisions "
+          "| e-stops (justified) | min person m | on_scan ms mean | wall s |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    for speed in args.speeds:
+        for seed in args.seeds:
+            scn = load_scenario(args.scenario, [f"walkers.0.speed={speed}"])
+            t0 = time.perf_counter()
+            rep = score_run(run_follow(scn, seed, duration=args.duration))
+            wall = time.perf_counter() - t0
+            print(f"| {speed:g} | {seed} | {rep['frames']} | {_f(rep['ct'])} | {_f(rep['cl'])} | {_f(rep['wt'])} "
+                  f"| {_f(rep['wl'])} | {_f(rep['correct_tracking_rate'])} | {_f(rep['loc_error_mean'])} / "
+                  f"{_f(rep['loc_error_p95'])} | {rep['collisions']} | {rep['emergency_stops']} "
+                  f"({rep['emergency_stops_justified']}) | {_f(rep['min_person_distance_m'], '.2f')} "
+                  f"| {_f(rep['decision_ms']['mean'], '.2f')} | {wall:.1f} |", flush=True)
+
+
+if __name__ == "__main__":
+    main()

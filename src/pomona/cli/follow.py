@@ -1,0 +1,127 @@
+"""``pomona follow …``: closed-loop following in the simulator, replay on recordings, fault campaigns."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+
+from pomona.cli.common import _stderr, clean_errors
+
+app = typer.Typer(help="Follow a worker (seeds 000/001): closed-loop simulation, offline replay, fault injection.",
+                  no_args_is_help=True)
+
+Overrides = Annotated[Optional[list[str]], typer.Option("--set", help="Override a FollowConfig value, e.g. --set pursuit.max_speed=1.2.")]
+
+
+def _follow_config(config: Optional[Path], overrides: Optional[list[str]]):
+    from pomona.config import load_config
+    from pomona.follow.config import FollowConfig
+
+    return load_config(FollowConfig, config, overrides or [])
+
+
+def _write_json(path: Path, data: dict) -> None:
+    path.write_text(json.dumps(data, indent=2, allow_nan=False) + "\n")
+
+
+@app.command()
+@clean_errors
+def sim(
+    scenario: Annotated[str, typer.Argument(help="A scenario with robot.mode external, e.g. orchard-follow or follow-yard.")],
+    json_path: Annotated[Path, typer.Option("--json", help="Write the run's report here (JSON).")],
+    seed: Annotated[int, typer.Option("--seed")] = 0,
+    duration: Annotated[Optional[float], typer.Option("--duration", help="Seconds (default: the scenario's).")] = None,
+    out: Annotated[Optional[Path], typer.Option("--out", help="Also write run.mcap: scans, truth, /cmd_vel, /follow/state, /follow/target.")] = None,
+    model: Annotated[str, typer.Option("--model", "-m", help="Person model: torso (seed 000, lidar at 1.1 m) or a file.")] = "torso",
+    target: Annotated[int, typer.Option("--target", help="The walker id the robot must follow.")] = 0,
+    speed: Annotated[Optional[float], typer.Option("--speed", help="The worker's walking speed (m/s; seed 001: 0.6, 1.0, 1.5).")] = None,
+    scenario_set: Annotated[Optional[list[str]], typer.Option("--scenario-set", help="Override a scenario value, e.g. walkers.1.speed=0.8.")] = None,
+    config: Annotated[Optional[Path], typer.Option("--config", help="YAML of FollowConfig.")] = None,
+    overrides: Overrides = None,
+    overwrite: Annotated[bool, typer.Option("--overwrite", help="Replace --out if it exists.")] = False,
+    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress bar.")] = False,
+) -> None:
+    """Drive the simulated robot on the supervisor's commands; report CT/CL/WT/WL, errors, collisions and stops."""
+    from pomona.cli.main import _run_with_progress
+    from pomona.followsim.runner import run_follow
+    from pomona.followsim.score import score_run
+    from pomona.sim.scenario import load_scenario
+
+    scn = load_scenario(scenario, list(scenario_set or []))
+    if speed is not None:
+        idx = next((i for i, w in enumerate(scn.walkers) if w.id == target), None)
+        if idx is not None:
+            scn = load_scenario(scenario, list(scenario_set or []) + [f"walkers.{idx}.speed={speed}"])
+    cfg = _follow_config(config, overrides)
+    run = _run_with_progress(lambda progress: run_follow(scn, seed, duration=duration, model=model, config=cfg,
+                                                         target_walker=target, out=out, overwrite=overwrite,
+                                                         progress=progress), f"following in {scn.name}", quiet)
+    report = score_run(run, cfg)
+    report["speed_mps"] = speed
+    report["transitions_log"] = [str(t) for t in run.transitions]
+    _write_json(json_path, report)
+    ctr = report["correct_tracking_rate"]
+    typer.echo(f"{scn.name} seed {seed}: {report['frames']} scans; CT {report['ct']:.3f} CL {report['cl']:.3f} "
+               f"WT {report['wt']:.3f} WL {report['wl']:.3f}; correct tracking "
+               f"{'n/a' if ctr is None else f'{ctr:.3f}'}; collisions {report['collisions']}; "
+               f"emergency stops {report['emergency_stops']} ({report['emergency_stops_justified']} justified); "
+               f"wrote {json_path}" + (f" and {out}" if out else ""))
+
+
+@app.command()
+@clean_errors
+def replay(
+    input: Annotated[Path, typer.Argument(help="A recording with LaserScans of a robot following someone.")],
+    model: Annotated[str, typer.Option("--model", "-m", help="Model file, or a shipped model: torso, legs.")],
+    out: Annotated[Path, typer.Option("--out", "-o", help="CSV: stamp_ns,x,y,state (target in the scan frame).")],
+    scan_topic: Annotated[Optional[str], typer.Option("--scan-topic")] = None,
+    odom_topic: Annotated[Optional[str], typer.Option("--odom-topic", help="nav_msgs/Odometry of the robot.")] = None,
+    fixed_frame: Annotated[Optional[str], typer.Option("--fixed-frame", help="Track in this TF frame (e.g. odom).")] = None,
+    target_id: Annotated[Optional[int], typer.Option("--target-id", help="Lock on this track id instead of the nearest person ahead.")] = None,
+    config: Annotated[Optional[Path], typer.Option("--config", help="YAML of FollowConfig.")] = None,
+    overrides: Overrides = None,
+    threshold: Annotated[Optional[float], typer.Option("--threshold", help="Override the model's detection threshold.")] = None,
+) -> None:
+    """Target selection, tracking and the supervisor offline on a recording (no control is sent)."""
+    from pomona.follow.follower import Follower
+    from pomona.follow.replay import TargetCsv, replay_recording
+
+    cfg = _follow_config(config, overrides)
+    if target_id is not None:
+        cfg.target.target_id = target_id
+    follower = Follower(model, cfg, threshold=threshold)
+    with TargetCsv(out) as sink:
+        summary = replay_recording(input, follower, sink.write, scan_topic=scan_topic, odom_topic=odom_topic,
+                                   fixed_frame=fixed_frame)
+    states = ", ".join(f"{k} {v}" for k, v in sorted(summary["states"].items(), key=lambda kv: -kv[1]))
+    typer.echo(f"wrote {out}: {sink.rows} rows from {summary['scans']} scans of {summary['topic']} "
+               f"({summary['frame']}); states: {states}; {summary['transitions']} transitions")
+
+
+@app.command()
+@clean_errors
+def faults(
+    json_path: Annotated[Path, typer.Option("--json", help="Write the campaign's summary here (JSON).")],
+    runs: Annotated[int, typer.Option("--runs", min=1, help="Number of randomised runs.")] = 100,
+    seed: Annotated[int, typer.Option("--seed", help="Run k uses seed + k.")] = 0,
+    scenario: Annotated[str, typer.Option("--scenario")] = "follow-yard",
+    duration: Annotated[float, typer.Option("--duration", min=4.0, help="Seconds per run.")] = 10.0,
+    jobs: Annotated[int, typer.Option("--jobs", min=1, help="Parallel processes.")] = 1,
+    model: Annotated[str, typer.Option("--model", "-m")] = "torso",
+    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress bar.")] = False,
+) -> None:
+    """Many short closed-loop runs with injected faults; count invariant violations by fault and invariant."""
+    from pomona.cli.main import _run_with_progress
+    from pomona.followsim.faults import run_campaign
+
+    summary = _run_with_progress(lambda progress: run_campaign(runs, seed, scenario=scenario, duration=duration,
+                                                               jobs=jobs, model=model, progress=progress),
+                                 f"{runs} fault runs", quiet)
+    _write_json(json_path, summary)
+    by = ", ".join(f"{k} {v}" for k, v in summary["violations_by_invariant"].items())
+    typer.echo(f"{runs} runs: {summary['violations']} invariant violations ({by}); wrote {json_path}")
+    if summary["violations"]:
+        _stderr().print(f"{len(summary['failed_runs'])} runs violated an invariant (seeds in {json_path})")

@@ -1,0 +1,111 @@
+"""Obstacles in front of the robot from a 2D scan: seed 001 §2.2.2 on lidar points.
+
+Seed 001 makes a pseudo-2D laser from the depth image, keeps the points closer
+than 1 m, clusters them with DBSCAN and calls a cluster with more points than a
+threshold an obstacle; any obstacle triggers the emergency stop. A 2D lidar gives
+the laser points directly. Here:
+
+1. the *corridor* is the robot's width plus ``lateral_margin`` on each side, from
+   the front edge (``front_offset`` ahead of the laser) forward; points inside the
+   footprint (self-hits) are ignored;
+2. points within ``target_clearance`` of the locked target are the target, not an
+   obstacle (the target closer than 1 m is the supervisor's *stop*, not an
+   emergency);
+3. DBSCAN (scikit-learn, ``eps``, ``min_samples = 1``) over the corridor points
+   out to ``slow_zone``; clusters of at least ``min_points`` points are obstacles;
+4. ``emergency`` when an obstacle has a point within ``distance`` of the front;
+   ``free`` is the distance from the front to the nearest obstacle point (for the
+   speed cap ``v ≤ √(2·a·free)``, :mod:`pomona.follow.pursuit`);
+5. ``invalid_fraction``: the share of the beams pointing into the near corridor
+   that are NaN, −inf or not above ``range_min`` (REP 117: erroneous or too close;
+   +inf is "no return" and is fine) — the supervisor goes fail-safe when it
+   cannot see ahead.
+
+The same :class:`Obstacles` result will come from the depth image's pseudo-laser
+(issue 9).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from pomona.follow.config import FollowConfig
+from pomona.types import LaserScan
+
+
+@dataclass(frozen=True)
+class Obstacles:
+    """Obstacle clusters ahead: their centroids, sizes, distances from the front edge (m)."""
+
+    centroids: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))  # (K, 2) scan frame
+    sizes: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    distances: np.ndarray = field(default_factory=lambda: np.zeros(0))  # nearest point of each, from the front
+    emergency: bool = False
+    free: float = float("inf")  # nearest obstacle point from the front (m)
+    invalid_fraction: float = 0.0
+
+    @property
+    def count(self) -> int:
+        """Number of obstacle clusters."""
+        return int(self.sizes.size)
+
+
+def corridor_sector(cfg: FollowConfig) -> float:
+    """Half-angle (rad) of the beams that can hit the near corridor (front edge to ``distance`` ahead)."""
+    half = cfg.half_width + cfg.obstacles.lateral_margin
+    return float(np.arctan2(half, max(cfg.front_offset, 1e-3)))
+
+
+def invalid_fraction(scan: LaserScan, half_angle: float) -> float:
+    """Share of the beams within ``half_angle`` of the laser's x axis that are NaN, −inf or ≤ ``range_min``."""
+    ang = scan.angles()
+    sel = np.abs(np.arctan2(np.sin(ang), np.cos(ang))) <= half_angle
+    if not sel.any():
+        return 0.0
+    r = scan.ranges[sel]
+    with np.errstate(invalid="ignore"):
+        bad = np.isnan(r) | (r == -np.inf) | (np.isfinite(r) & (r <= np.float32(scan.range_min)))
+    return float(np.count_nonzero(bad)) / float(r.size)
+
+
+def detect_obstacles(scan: LaserScan, cfg: FollowConfig, target_xy: np.ndarray | None = None) -> Obstacles:
+    """Obstacle clusters in the corridor ahead of the robot (seed 001 §2.2.2); ``target_xy`` in the scan frame."""
+    oc = cfg.obstacles
+    bad = invalid_fraction(scan, corridor_sector(cfg))
+    pts = scan.points()
+    if pts.shape[0]:
+        half = cfg.half_width + oc.lateral_margin
+        ahead = pts[:, 0] - cfg.front_offset
+        keep = (ahead >= 0.0) & (ahead <= max(oc.slow_zone, oc.distance)) & (np.abs(pts[:, 1]) <= half)
+        if target_xy is not None and oc.target_clearance > 0 and np.all(np.isfinite(target_xy)):
+            keep &= np.hypot(pts[:, 0] - target_xy[0], pts[:, 1] - target_xy[1]) > oc.target_clearance
+        pts = pts[keep]
+    if pts.shape[0] < oc.min_points:
+        return Obstacles(invalid_fraction=bad)
+    labels = _dbscan(pts, oc.eps)
+    counts = np.bincount(labels)
+    big = np.flatnonzero(counts >= oc.min_points)
+    if not big.size:
+        return Obstacles(invalid_fraction=bad)
+    d_all = pts[:, 0] - cfg.front_offset
+    cents = np.array([pts[labels == k].mean(axis=0) for k in big])
+    dists = np.array([d_all[labels == k].min() for k in big])
+    return Obstacles(centroids=cents, sizes=counts[big].astype(np.int64), distances=dists,
+                     emergency=bool((dists <= oc.distance).any()), free=float(dists.min()), invalid_fraction=bad)
+
+
+def nearest_other(scan: LaserScan, target_xy: np.ndarray | None, clearance: float) -> float:
+    """Distance from the laser to the nearest valid scan point that is not the target (inf: none)."""
+    pts = scan.points()
+    if target_xy is not None and np.all(np.isfinite(target_xy)):
+        pts = pts[np.hypot(pts[:, 0] - target_xy[0], pts[:, 1] - target_xy[1]) > clearance]
+    return float(np.hypot(pts[:, 0], pts[:, 1]).min()) if pts.shape[0] else float("inf")
+
+
+def _dbscan(pts: np.ndarray, eps: float) -> np.ndarray:
+    """DBSCAN labels with ``min_samples = 1`` (every point is a core point: single-linkage at ``eps``)."""
+    from sklearn.cluster import DBSCAN
+
+    return DBSCAN(eps=eps, min_samples=1).fit_predict(pts)
