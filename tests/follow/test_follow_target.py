@@ -125,7 +125,7 @@ def test_a_doubtful_track_where_the_target_was_is_rejected_without_a_verifier():
     statuses = [tl.update(k * 100 * MS, [track(2, 2.3, 0.0, stamp_ns=k * 100 * MS, score=0.5)], {2: SIG}, POSE).status
                 for k in range(1, 21)]
     assert "locked" not in statuses
-    assert statuses[:4] == ["verifying", "verifying", "lost", "lost"]  # 3 samples, then rejected for 5 s
+    assert statuses[:4] == ["verifying", "verifying", "lost", "lost"]  # 3 samples, then rejected for 2 s
     assert tl.target_id == 1 and 2 in tl.rejected
 
 
@@ -176,8 +176,8 @@ def test_reappeared_candidate_is_verified_then_locked_when_accepted():
     assert len(sigs) == 3 and factor == 1.0  # another track: not lenient
 
 
-def test_reappeared_candidate_rejected_stays_lost_and_is_not_offered_again_for_5_s():
-    """A rejected candidate leaves the lock lost; it is offered again only 5 s after the rejection."""
+def test_reappeared_candidate_rejected_stays_lost_and_is_not_offered_again_for_2_s():
+    """A rejected candidate leaves the lock lost; it is offered again only 2 s after the rejection."""
     stub = StubVerifier(ready=True, accept=False, distance=9.5)  # beyond the position veto 2 × 4.5
     tl, out = _reappear(stub)
     assert [s.status for s in out] == ["verifying", "verifying", "lost"]
@@ -185,10 +185,23 @@ def test_reappeared_candidate_rejected_stays_lost_and_is_not_offered_again_for_5
     assert tl.target_id == 1
     st = tl.update(500 * MS, [track(2, 2.5, 0.0, stamp_ns=500 * MS)], {2: SIG}, POSE)
     assert st.status == "lost"
-    st = tl.update(5300 * MS, [track(2, 2.5, 0.0, stamp_ns=5300 * MS)], {2: SIG}, POSE)
-    assert st.status == "lost"  # 4.9 s after the rejection
-    st = tl.update(5400 * MS, [track(2, 2.5, 0.0, stamp_ns=5400 * MS)], {2: SIG}, POSE)
-    assert st.status == "verifying"  # 5.0 s
+    st = tl.update(2300 * MS, [track(2, 2.5, 0.0, stamp_ns=2300 * MS)], {2: SIG}, POSE)
+    assert st.status == "lost"  # 1.9 s after the rejection
+    st = tl.update(2400 * MS, [track(2, 2.5, 0.0, stamp_ns=2400 * MS)], {2: SIG}, POSE)
+    assert st.status == "verifying"  # 2.0 s
+
+
+def test_a_rejected_static_track_is_not_offered_again_while_it_stays_put():
+    """A track that has not moved 0.5 m in 6 s (a trunk taken for a torso) stays rejected until it moves."""
+    stub = StubVerifier(ready=True, accept=False, distance=9.5)
+    tl, out = _reappear(stub)
+    assert out[-1].status == "lost"
+    statuses = [tl.update(t * MS, [track(2, 2.5, 0.0, stamp_ns=t * MS)], {2: SIG}, POSE).status
+                for t in range(500, 9001, 100)]
+    assert "verifying" in statuses[:25]  # offered again after 2 s, while not yet static (< 6 s old)
+    assert statuses[-15:] == ["lost"] * 15  # static from 6.2 s on: never offered again
+    st = tl.update(9100 * MS, [track(2, 3.2, 0.0, stamp_ns=9100 * MS)], {2: SIG}, POSE)
+    assert st.status == "verifying"  # it moved 0.7 m: a person after all, worth a look
 
 
 def test_candidate_far_from_the_prediction_is_not_considered():

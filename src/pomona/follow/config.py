@@ -37,7 +37,7 @@ class TargetConfig(ConfigModel):
     lost_after_s: float = Field(1.9, ge=0, description="target track not updated this long: lost (stop, then re-identify); until then its coasting prediction is the target (a worker picking inside the canopy edge is often hidden for 1–2 s); keep it below tracker.max_coast_s")
     search_radius: float = Field(1.0, gt=0, description="a re-acquisition candidate lies within this of the predicted target (m) ...")
     search_growth: float = Field(1.5, ge=0, description="... plus this many m per second since the target was lost")
-    search_max: float = Field(4.0, gt=0, description="cap on the search radius (m)")
+    search_max: float = Field(8.0, gt=0, description="cap on the search radius (m); beyond 4 m only the verifier accepts")
     position_accept: float = Field(0.8, ge=0, description="a candidate this close to where the target should be is accepted ...")
     position_veto: float = Field(2.0, ge=1, description="... unless its signature distance exceeds this × verifier.max_distance")
     position_min_score: float = Field(0.7, ge=0, le=1, description="... and only when its track score (detection EMA) is at least this")

@@ -22,10 +22,13 @@
   accepted → ``locked`` on it, rejected → ``lost``. A candidate within
   ``position_accept`` of where the target should be, or the only person within the
   search radius, is accepted unless its
-  signature is far off (``position_veto`` × the verifier's limit): a lidar
+  signature is far off (``position_veto`` × the verifier's limit), looks like a
+  person (track score ≥ ``position_min_score``) and is not *static* (a track seen
+  for 6 s that never moved 0.5 m: a trunk the detector takes for a torso): a lidar
   signature is weak evidence next to foliage, where the worker picks, and position is
-  strong evidence a few seconds after a loss; (that track is not offered
-  again for 5 s). While verifying, the supervisor pauses (seed 001's re-identification state).
+  strong evidence a few seconds after a loss. The search radius grows at
+  ``search_growth`` up to ``search_max`` (8 m); beyond 4 m only the verifier accepts; (that track is not offered
+  again for 2 s). While verifying, the supervisor pauses (seed 001's re-identification state).
 
 Positions are in the tracker's fixed frame; the prediction of a vanished target is
 its last position moved by its last velocity for at most ``PREDICT_HORIZON_S``.
@@ -42,7 +45,10 @@ from pomona.follow.verify import LidarVerifier, Verifier
 from pomona.tracking.track import Track
 
 PREDICT_HORIZON_S = 1.0
-REOFFER_NS = 5_000_000_000  # a rejected track is offered again after 5 s
+REOFFER_NS = 2_000_000_000  # a rejected track is offered again after 2 s
+STATIC_AGE_S, STATIC_MOVE = 6.0, 0.5  # a track this old that never moved this far is static (pickers stop 2–4 s)
+STATIC_PENALTY = 2.0  # m added to a static track's distance when choosing a candidate
+POSITION_RADIUS = 4.0  # beyond this from where the target should be, only the verifier can accept a candidate
 CROSSING_DISTANCE = 0.8  # m between two people's centres: close enough for a tracker to swap them
 
 
@@ -81,6 +87,7 @@ class TargetLock:
         self.watching, self.watch_sigs = False, []
         self._before_crossing: np.ndarray | None = None
         self._alone = False
+        self._first: dict[int, tuple[np.ndarray, int, float]] = {}
         self.rejected: dict[int, int] = {}  # track id → when it was rejected (ns)
 
     def _forget_candidate(self) -> None:
@@ -109,6 +116,7 @@ class TargetLock:
                laser_pose: np.ndarray) -> LockStatus:
         """Advance the lock with this scan's confirmed tracks (fixed frame) and their signatures (by track id)."""
         by_id = {t.id: t for t in tracks}
+        self._remember(stamp_ns, tracks)
         events: list[str] = []
         if self.status == "none":
             self._acquire(stamp_ns, tracks, signatures, laser_pose, events)
@@ -121,6 +129,22 @@ class TargetLock:
         target = by_id.get(self.target_id) if self.status == "locked" else None
         cand = by_id.get(self.candidate_id) if self.status == "verifying" else None
         return LockStatus(self.status, target, cand, self.trigger, events)
+
+    def _remember(self, stamp_ns: int, tracks: list[Track]) -> None:
+        """Where each live track was first seen and how far it has strayed since (static things are not people)."""
+        seen = {}
+        for t in tracks:
+            first = self._first.get(t.id)
+            if first is None:
+                seen[t.id] = (t.position.copy(), stamp_ns, 0.0)
+            else:
+                seen[t.id] = (first[0], first[1], max(first[2], float(np.hypot(*(t.position - first[0])))))
+        self._first = seen
+
+    def is_static(self, track: Track, stamp_ns: int) -> bool:
+        """Seen for more than ``STATIC_AGE_S`` without ever moving ``STATIC_MOVE`` m: a tree or a post, not the worker."""
+        first = self._first.get(track.id)
+        return first is not None and (stamp_ns - first[1]) * 1e-9 > STATIC_AGE_S and first[2] < STATIC_MOVE
 
     # ------------------------------------------------------------------ none
     def _acquire(self, stamp_ns, tracks, signatures, laser_pose, events) -> None:
@@ -222,16 +246,22 @@ class TargetLock:
         pred = self.predicted(stamp_ns)
         if pred is None:
             return None, False
-        live = [t for t in tracks if not t.misses and stamp_ns - self.rejected.get(t.id, -REOFFER_NS) >= REOFFER_NS]
+        static = {t.id for t in tracks if self.is_static(t, stamp_ns)}
+        # a rejected track is offered again after REOFFER_NS — a static one only once it moves
+        live = [t for t in tracks if not t.misses and (t.id not in self.rejected or (
+            t.id not in static and stamp_ns - self.rejected[t.id] >= REOFFER_NS))]
         if not live:
             return None, False
         d = np.array([np.hypot(t.x - pred[0], t.y - pred[1]) for t in live])
-        i = int(np.argmin(d))
+        moving = np.array([t.id not in static for t in live])  # trunks taken for people come after people
+        i = int(np.argmin(np.where(moving, d, d + STATIC_PENALTY)))
         if d[i] > self._radius(stamp_ns):
             return None, False
         best = live[i]
         clear = all(np.hypot(o.x - best.x, o.y - best.y) >= CROSSING_DISTANCE for o in tracks if o.id != best.id)
-        self._alone = int(np.count_nonzero(d <= self._radius(stamp_ns))) == 1  # the only person in the search area
+        # the only (moving) person in the search area, as far as position can tell (POSITION_RADIUS)
+        self._alone = d[i] <= POSITION_RADIUS and int(
+            np.count_nonzero(moving & (d <= min(self._radius(stamp_ns), POSITION_RADIUS)))) == 1
         return best, clear
 
     def _search(self, stamp_ns, tracks, events) -> None:
@@ -258,7 +288,7 @@ class TargetLock:
         pred = self.predicted(stamp_ns)
         near = pred is not None and float(np.hypot(best.x - pred[0], best.y - pred[1])) <= self.cfg.position_accept
         # where the target should be, or the only person where it can be — and looking like a person
-        where = (near or self._alone) and best.score >= self.cfg.position_min_score
+        where = (near or self._alone) and best.score >= self.cfg.position_min_score and not self.is_static(best, stamp_ns)
         if self.verifier.ready():
             same = best.id == self.target_id  # the tracker itself kept the id: more lenient
             verdict = self.verifier.verify(self.candidate_sigs, self.same_factor if same else 1.0)
