@@ -147,3 +147,19 @@ def test_nearest_other_skips_the_target():
     assert nearest_other(scan, np.array([np.nan, 0.0]), 0.3) == pytest.approx(1.0)
     assert nearest_other(beam_scan({0: 1.0}), np.array([1.0, 0.0]), 0.3) == np.inf
     assert nearest_other(beam_scan({}), None, 0.3) == np.inf
+
+
+def test_clustering_equals_sklearn_dbscan_with_min_samples_1():
+    """The scipy single-linkage clustering gives sklearn DBSCAN(eps, min_samples=1)'s partition on random points."""
+    from sklearn.cluster import DBSCAN
+
+    from pomona.follow.obstacles import _dbscan
+
+    rng = np.random.default_rng(3)
+    for n, eps in ((1, 0.15), (7, 0.15), (200, 0.15), (300, 0.05)):
+        pts = rng.uniform(0, 2, (n, 2))
+        ours = _dbscan(pts, eps)
+        ref = DBSCAN(eps=eps, min_samples=1).fit_predict(pts)
+        # the same partition: a one-to-one map between the labels
+        pairs = set(zip(ours.tolist(), ref.tolist()))
+        assert len(pairs) == len(set(ours)) == len(set(ref))

@@ -15,6 +15,7 @@ runs offline on a bag, in the closed-loop simulator and live:
 
 from __future__ import annotations
 
+import time
 import warnings
 from dataclasses import dataclass, field
 
@@ -78,6 +79,8 @@ class Follower:
         self._last_stamp: int | None = None
         self._last_cmd_ns: int | None = None
         self._scan: LaserScan | None = None
+        self._pts = np.zeros((0, 2))
+        self.timing = (0.0, 0.0)
 
     @property
     def state(self) -> State:
@@ -120,10 +123,13 @@ class Follower:
         events: list[str] = []
         if problem:
             events += self._reset_tracking(scan.stamp_ns)
+        t_start = time.perf_counter()
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", TrackerTimeWarning)
             frame = self.people.update(scan, None if laser_pose is None else pose)
+        t_tracked = time.perf_counter()
         tracks = frame.confirmed(scan_frame=False)
+        self._scan, self._pts = scan, scan.points()  # valid beams' end points, shared by the stages below
         sigs = self._signatures(scan, frame.confirmed(scan_frame=True))
         st: LockStatus = self.lock.update(scan.stamp_ns, tracks, sigs, pose)
         events += st.events
@@ -135,15 +141,16 @@ class Follower:
             dist = rng + cfg.target.centre_offset - cfg.front_offset
             if not st.target.misses:
                 self.path.add(st.target.position)
-        obstacles = detect_obstacles(scan, cfg, target_xy)
+        obstacles = detect_obstacles(scan, cfg, target_xy, self._pts)
         if not problem and obstacles.invalid_fraction > cfg.supervisor.max_invalid_fraction:
             problem = f"{obstacles.invalid_fraction:.0%} of the beams ahead are invalid"
         why = ""
         if obstacles.emergency:
             why = f"obstacle {obstacles.distances.min():.2f} m ahead ({int(obstacles.sizes.max())} points)"
         state = self.supervisor.decide(Situation(scan.stamp_ns, problem, why, st.status, dist), received_ns)
-        self._scan = scan
         self.command = self._command(state, pose, st, target_xy, dist, obstacles, received_ns)
+        #: seconds of this scan in detection + tracking, and in everything else (lock, obstacles, supervisor, pursuit)
+        self.timing = (t_tracked - t_start, time.perf_counter() - t_tracked)
         return FollowStep(scan.stamp_ns, state, self.supervisor.reason, self.command,
                           None if st.target is None else st.target.id, target_xy, dist, obstacles, st.status,
                           self.supervisor.transitions[n_tr:], events)
@@ -153,9 +160,8 @@ class Follower:
         live = [t for t in tracks_scan if not t.misses]
         if not live:
             return {}
-        mask = scan.valid_mask()
-        pts = scan.points(valid_only=False)[mask]
-        inten = None if scan.intensities is None else np.asarray(scan.intensities, float)[mask]
+        pts = self._pts
+        inten = None if scan.intensities is None else np.asarray(scan.intensities, float)[scan.valid_mask()]
         vc = self.config.verifier
         out = {}
         for t in live:
@@ -194,7 +200,7 @@ class Follower:
         """This scan's points other than the target (laser frame), the corridor's half width and how far a
         goal's line must stay clear beyond it (front offset + emergency distance)."""
         cfg = self.config
-        pts = self._scan.points()
+        pts = self._pts
         if target_xy is not None:
             pts = pts[np.hypot(pts[:, 0] - target_xy[0], pts[:, 1] - target_xy[1]) > cfg.obstacles.target_clearance]
         return pts, cfg.half_width + cfg.obstacles.lateral_margin, cfg.front_offset + cfg.obstacles.distance
@@ -205,4 +211,4 @@ class Follower:
         if margin is None or self._scan is None:
             return False
         swept = float(np.hypot(cfg.front_offset, cfg.half_width))
-        return nearest_other(self._scan, target_xy, cfg.obstacles.target_clearance) > swept + margin
+        return nearest_other(self._scan, target_xy, cfg.obstacles.target_clearance, self._pts) > swept + margin

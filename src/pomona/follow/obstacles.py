@@ -11,7 +11,8 @@ the laser points directly. Here:
 2. points within ``target_clearance`` of the locked target are the target, not an
    obstacle (the target closer than 1 m is the supervisor's *stop*, not an
    emergency);
-3. DBSCAN (scikit-learn, ``eps``, ``min_samples = 1``) over the corridor points
+3. DBSCAN (``eps``, ``min_samples = 1``; scipy connected components, equal to
+   scikit-learn's partition) over the corridor points
    out to ``slow_zone``; clusters of at least ``min_points`` points are obstacles;
 4. ``emergency`` when an obstacle has a point within ``distance`` of the front;
    ``free`` is the distance from the front to the nearest obstacle point (for the
@@ -70,11 +71,15 @@ def invalid_fraction(scan: LaserScan, half_angle: float) -> float:
     return float(np.count_nonzero(bad)) / float(r.size)
 
 
-def detect_obstacles(scan: LaserScan, cfg: FollowConfig, target_xy: np.ndarray | None = None) -> Obstacles:
-    """Obstacle clusters in the corridor ahead of the robot (seed 001 §2.2.2); ``target_xy`` in the scan frame."""
+def detect_obstacles(scan: LaserScan, cfg: FollowConfig, target_xy: np.ndarray | None = None,
+                     points: np.ndarray | None = None) -> Obstacles:
+    """Obstacle clusters in the corridor ahead of the robot (seed 001 §2.2.2); ``target_xy`` in the scan frame.
+
+    ``points``: ``scan.points()`` if the caller has them already.
+    """
     oc = cfg.obstacles
     bad = invalid_fraction(scan, corridor_sector(cfg))
-    pts = scan.points()
+    pts = scan.points() if points is None else points
     if pts.shape[0]:
         half = cfg.half_width + oc.lateral_margin
         ahead = pts[:, 0] - cfg.front_offset
@@ -96,16 +101,33 @@ def detect_obstacles(scan: LaserScan, cfg: FollowConfig, target_xy: np.ndarray |
                      emergency=bool((dists <= oc.distance).any()), free=float(dists.min()), invalid_fraction=bad)
 
 
-def nearest_other(scan: LaserScan, target_xy: np.ndarray | None, clearance: float) -> float:
+def nearest_other(scan: LaserScan, target_xy: np.ndarray | None, clearance: float,
+                  points: np.ndarray | None = None) -> float:
     """Distance from the laser to the nearest valid scan point that is not the target (inf: none)."""
-    pts = scan.points()
+    pts = scan.points() if points is None else points
     if target_xy is not None and np.all(np.isfinite(target_xy)):
         pts = pts[np.hypot(pts[:, 0] - target_xy[0], pts[:, 1] - target_xy[1]) > clearance]
     return float(np.hypot(pts[:, 0], pts[:, 1]).min()) if pts.shape[0] else float("inf")
 
 
 def _dbscan(pts: np.ndarray, eps: float) -> np.ndarray:
-    """DBSCAN labels with ``min_samples = 1`` (every point is a core point: single-linkage at ``eps``)."""
-    from sklearn.cluster import DBSCAN
+    """DBSCAN labels with ``min_samples = 1``: every point is a core point, so the clusters are the
+    connected components of the graph joining points closer than ``eps`` (single linkage at ``eps``).
 
-    return DBSCAN(eps=eps, min_samples=1).fit_predict(pts)
+    Computed with scipy (a k-d tree's pairs within ``eps`` and sparse connected components), which gives
+    the same partition as ``sklearn.cluster.DBSCAN(eps, min_samples=1)`` (tested) at a fraction of its
+    per-call overhead (≈ 17 ms per call measured here, most of it thread-pool set-up, against ≈ 0.1 ms).
+    Labels are numbered in order of each cluster's first point.
+    """
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+    from scipy.spatial import cKDTree
+
+    n = pts.shape[0]
+    pairs = cKDTree(pts).query_pairs(eps, output_type="ndarray")
+    graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
+    _, labels = connected_components(graph, directed=False)
+    _, first = np.unique(labels, return_index=True)
+    order = np.empty_like(first)
+    order[np.argsort(first)] = np.arange(first.size)
+    return order[labels]

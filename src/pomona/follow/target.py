@@ -10,8 +10,8 @@
   more than its motion predicted) starts a verification. For a lidar we add a
   *crossing* watch: while another person is within ``CROSSING_DISTANCE`` (where
   trackers swap ids) the verifier stops learning, and once they are apart the
-  target track's next signatures are checked; a mismatch starts a verification
-  from where the target was before the crossing;
+  target track's next signatures are checked; a mismatch, or a jump during the
+  crossing, starts a verification from where the target was going before it;
 * ``lost`` — the target's track was deleted or not updated for ``lost_after_s``
   (*disappearance*). The robot stops; the lock never moves to another person
   silently: a track appearing near where the target should be (*reappearance*)
@@ -31,7 +31,7 @@
   again for 2 s). While verifying, the supervisor pauses (seed 001's re-identification state).
 
 Positions are in the tracker's fixed frame; the prediction of a vanished target is
-its last position moved by its last velocity for at most ``PREDICT_HORIZON_S``.
+its last position moved by its last velocity for at most ``PREDICT_HORIZON_S`` (1 s).
 """
 
 from __future__ import annotations
@@ -85,7 +85,7 @@ class TargetLock:
         self.last_ns = 0
         self._forget_candidate()
         self.watching, self.watch_sigs = False, []
-        self._before_crossing: np.ndarray | None = None
+        self._before_crossing: tuple[np.ndarray, np.ndarray, int] | None = None
         self._alone = False
         self._first: dict[int, tuple[np.ndarray, int, float]] = {}
         self.rejected: dict[int, int] = {}  # track id → when it was rejected (ns)
@@ -175,7 +175,8 @@ class TargetLock:
 
     def _lock(self, t: Track, stamp_ns: int, signatures, events, why: str) -> None:
         self.status, self.target_id = "locked", t.id
-        self.watching, self.watch_sigs, self._before_crossing = False, [], t.position.copy()
+        self.watching, self.watch_sigs = False, []
+        self._before_crossing = (t.position.copy(), t.velocity.copy(), stamp_ns)
         self.last_xy, self.last_vel, self.last_ns = t.position.copy(), t.velocity.copy(), stamp_ns
         self._forget_candidate()
         events.append(why)
@@ -193,6 +194,9 @@ class TargetLock:
         pred = self.predicted(stamp_ns)
         if pred is not None and np.hypot(*(t.position - pred)) > self.cfg.jump_distance:
             self._start_verify("jump", stamp_ns, events, f"target jumped {np.hypot(*(t.position - pred)):.2f} m")
+            if self.watching:  # during a crossing the track may already be the other person's: search from before it
+                self.last_xy, self.last_vel, self.last_ns = self._before_crossing
+                self.watching = False
             return
         crossing = any(o.id != t.id and not o.misses and np.hypot(o.x - t.x, o.y - t.y) < CROSSING_DISTANCE
                        for o in tracks)
@@ -208,22 +212,29 @@ class TargetLock:
                 self.watch_sigs.append(sig)
             if len(self.watch_sigs) >= self.samples_needed:
                 self.watching = False
-                if self.verifier.ready():
-                    verdict = self.verifier.verify(self.watch_sigs, self.same_factor)
-                    if not verdict.accepted:
-                        self.rejected[t.id] = stamp_ns
-                        self._start_verify("crossing", stamp_ns, events,
-                                           f"after a crossing track {t.id} no longer looks like the target "
-                                           f"(distance {verdict.distance:.2f})")
-                        self.last_xy = self._before_crossing
-                        return
-                    for w in self.watch_sigs:  # the target after all: what was seen meanwhile is the target's
-                        self.verifier.learn(w)
-                return
+                why = self._crossing_mismatch(t)
+                if why:
+                    self.rejected[t.id] = stamp_ns
+                    self._start_verify("crossing", stamp_ns, events, f"after a crossing track {t.id} {why}")
+                    self.last_xy, self.last_vel, self.last_ns = self._before_crossing  # where the target was going
+                    return
+                for w in self.watch_sigs:  # the target after all: what was seen meanwhile is the target's
+                    self.verifier.learn(w)
             return
-        self._before_crossing = t.position.copy()
+        self._before_crossing = (t.position.copy(), t.velocity.copy(), stamp_ns)
         if sig is not None:
             self.verifier.learn(sig)
+
+    def _crossing_mismatch(self, t: Track) -> str:
+        """Why the target track after a crossing is not the target ('' when it is): the verifier's rejection.
+
+        (A heading test — a walker leaving a crossing turned by more than 60° has swapped — was tried and dropped:
+        pickers turn that sharply whenever they step to a tree, and it broke more locks than it saved.)"""
+        if self.verifier.ready():
+            verdict = self.verifier.verify(self.watch_sigs, self.same_factor)
+            if not verdict.accepted:
+                return f"no longer looks like the target (distance {verdict.distance:.2f})"
+        return ""
 
     def _lose(self, events, why: str) -> None:
         self.status = "lost"

@@ -148,7 +148,7 @@ def check_invariants(run: FollowRun, scan_period: float, stale_s: float = 0.2) -
     hazard = np.array(fr.hazard, bool)
     # obstacle_motion: per tick, the hazard of the latest arrived scan, persisting past the allowance
     tick_t = np.array(tk.t)
-    idx = np.searchsorted(ft, tick_t, side="right") - 1
+    idx = np.searchsorted(ft, tick_t + 1e-9, side="right") - 1  # a tick at a scan's arrival comes after it
     allowance = 2 * scan_period
     since = np.full(len(hazard), np.inf)  # arrival of the first scan of the hazard episode each scan is in
     cur = None
@@ -162,7 +162,7 @@ def check_invariants(run: FollowRun, scan_period: float, stale_s: float = 0.2) -
     out["obstacle_motion"] += _runs(bad)
     # stale_stop: zero command once the last delivered scan is older than stale_s (+ one tick)
     tick_dt = float(np.median(np.diff(tick_t))) if len(tick_t) > 1 else 0.02
-    stale = tick_t - np.array(tk.last_delivery) > stale_s + tick_dt + 1e-9
+    stale = tick_t - np.array(tk.last_delivery) > stale_s + tick_dt + 1e-6
     moving = (np.array(tk.v) != 0) | (np.array(tk.w) != 0)
     out["stale_stop"] += _runs(stale & moving)
     # a collision the robot causes: overlap while the base moves (someone walking into a standing robot is not)

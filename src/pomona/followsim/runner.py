@@ -132,20 +132,21 @@ def run_follow(scn: Scenario, seed: int, *, duration: float | None = None, model
     frames, ticks, steps, decision = FrameLog(), TickLog(), [], []
     ns0 = int(scn.start_time_s) * 1_000_000_000
     tick_dt = 1.0 / tick_hz
-    t_tick, last_delivery = 0.0, -np.inf
+    n_tick, last_delivery = 0, -np.inf
     p = sim.profile
     bag = FollowBag(sim, out, overwrite) if out is not None else None
     try:
         for i, t0 in enumerate(sim.scan_times):
             t_arrive = float(t0) + sim.lidar.scan_duration
-            while t_tick < t_arrive - 1e-12:  # the timer between scans
+            while n_tick * tick_dt < t_arrive - 1e-9:  # the timer between scans (a tick at a scan's arrival comes after it)
+                t_tick = n_tick * tick_dt
                 cmd = follower.tick(ns0 + int(round(t_tick * 1e9)))
                 sim.traj.command = (cmd.v, cmd.w)
                 sim.traj.advance_to(t_tick + tick_dt)
                 _log_tick(sim, ticks, t_tick, cmd, last_delivery, target_walker, cfg)
                 if bag is not None:
                     bag.tick(t_tick, cmd)
-                t_tick += tick_dt
+                n_tick += 1
             raw = sim.cast_scan(float(t0))
             stamp = ns0 + int(round(float(t0) * 1e9))
             scan = LaserScan(raw.ranges, p.angle_min, p.angle_increment, p.range_min, p.range_max, stamp_ns=stamp,
