@@ -94,17 +94,23 @@ class WallConfig(ConfigModel):
     )
 
 
-class WalkerConfig(ConfigModel):
-    """A scripted person: waypoints walked at ``speed`` with optional pauses."""
+class ScriptedPath(ConfigModel):
+    """Waypoints followed at ``speed`` with optional pauses, a start time, an entry and an exit."""
 
-    id: int | None = None
     path: list[tuple[float, float]] = Field(min_length=1)
-    speed: float = Field(1.0, ge=0.0, le=3.0, description="walking speed (seed 001: 0.6–1.5 m/s)")
+    speed: float = Field(1.0, ge=0.0, le=3.0, description="m/s along the path")
     start_time: float = Field(0.0, ge=0)
     pauses: dict[int, float] = Field(default_factory=dict, description="waypoint index → pause (s)")
     loop: bool = False
     appear: bool = Field(True, description="present before start_time (False: appears at start_time)")
     leave: bool = Field(False, description="vanish after reaching the last waypoint")
+
+
+class WalkerConfig(ScriptedPath):
+    """A scripted person: waypoints walked at ``speed`` with optional pauses."""
+
+    id: int | None = None
+    speed: float = Field(1.0, ge=0.0, le=3.0, description="walking speed (seed 001: 0.6–1.5 m/s)")
     reflectivity: float | None = Field(None, ge=0.02, le=1.0, description="clothing; None draws one")
     body_like: int | None = Field(None, description="look-alike: the exact body (sizes, reflectivity) of the walker "
                                   "with this id (seed 001 §3.2.4: visually similar distractors)")
@@ -118,7 +124,7 @@ class WalkerConfig(ConfigModel):
         return self
 
 
-class MoverConfig(ConfigModel):
+class MoverConfig(ScriptedPath):
     """A moving obstacle (seed 001 §3.2.4: obstacles appear in front of the robot; §2.2.2: fruit crates).
 
     Its kinematics are a walker's (:class:`WalkerConfig` semantics): waypoints at
@@ -128,13 +134,7 @@ class MoverConfig(ConfigModel):
 
     kind: Literal["fruit_crate", "box", "cylinder"] = "fruit_crate"
     size: tuple[float, float, float] | None = Field(None, description="override (x, y, z) size in metres")
-    path: list[tuple[float, float]] = Field(min_length=1)
     speed: float = Field(0.5, ge=0.0, le=3.0, description="m/s along the path (a pushed crate: ~0.3–0.8)")
-    start_time: float = Field(0.0, ge=0)
-    pauses: dict[int, float] = Field(default_factory=dict, description="waypoint index → pause (s)")
-    loop: bool = False
-    appear: bool = Field(True, description="present before start_time (False: appears at start_time)")
-    leave: bool = Field(False, description="vanish after reaching the last waypoint")
     yaw_deg: float | None = Field(None, description="fixed yaw; None: faces the direction of travel")
 
 
