@@ -69,6 +69,8 @@ class ObstacleConfig(ConfigModel):
     min_points: int = Field(5, ge=1, description="seed 001: a cluster with at least this many points is an obstacle")
     target_clearance: float = Field(0.45, ge=0, description="points this close to the locked target are the target, not an obstacle (m)")
     slow_zone: float = Field(2.0, ge=0, description="speed cap zone ahead: v ≤ √(2·brake·free) for obstacles within it (m)")
+    side_clearance: float = Field(0.3, ge=0, description="anything but the target this close to the footprint, at any side, "
+                                  "is an emergency stop too (m; 0: off)")
     rotate_clear: float | None = Field(0.15, ge=0, description="in an emergency stop, turn in place towards the target when "
                                        "nothing is within the swept circle plus this (m); null: never")
 

@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from pomona.follow.config import FollowConfig
-from pomona.follow.obstacles import Obstacles, detect_obstacles, nearest_other
+from pomona.follow.obstacles import Obstacles, detect_obstacles, footprint_clearance, nearest_other
 from pomona.follow.pursuit import TargetPath, follow_speed, pursuit_command, rate_limit, rotate_command
 from pomona.follow.states import STOPPED, Command, State, Transition
 from pomona.follow.supervisor import Situation, Supervisor
@@ -32,6 +32,9 @@ from pomona.tracking.frames import to_scan_frame
 from pomona.tracking.pipeline import PeopleTracker, PeopleTrackerConfig
 from pomona.tracking.tracker import TrackerTimeWarning
 from pomona.types import LaserScan
+
+
+PEOPLE_TURN_MARGIN = 1.0  # m beyond the swept circle: no turning in place with another person nearer
 
 
 @dataclass(frozen=True)
@@ -80,6 +83,7 @@ class Follower:
         self._last_cmd_ns: int | None = None
         self._scan: LaserScan | None = None
         self._pts = np.zeros((0, 2))
+        self._people_xy: dict[int, np.ndarray] = {}
         self.timing = (0.0, 0.0)
 
     @property
@@ -130,6 +134,7 @@ class Follower:
         t_tracked = time.perf_counter()
         tracks = frame.confirmed(scan_frame=False)
         self._scan, self._pts = scan, scan.points()  # valid beams' end points, shared by the stages below
+        self._people_xy = {t.id: t.position for t in frame.confirmed(scan_frame=True)}
         sigs = self._signatures(scan, frame.confirmed(scan_frame=True))
         st: LockStatus = self.lock.update(scan.stamp_ns, tracks, sigs, pose)
         events += st.events
@@ -147,6 +152,10 @@ class Follower:
         why = ""
         if obstacles.emergency:
             why = f"obstacle {obstacles.distances.min():.2f} m ahead ({int(obstacles.sizes.max())} points)"
+        elif cfg.obstacles.side_clearance > 0:
+            side = footprint_clearance(self._pts, cfg, target_xy)
+            if side < cfg.obstacles.side_clearance:
+                why = f"something {side:.2f} m from the robot's side"
         state = self.supervisor.decide(Situation(scan.stamp_ns, problem, why, st.status, dist), received_ns)
         self.command = self._command(state, pose, st, target_xy, dist, obstacles, received_ns)
         #: seconds of this scan in detection + tracking, and in everything else (lock, obstacles, supervisor, pursuit)
@@ -185,13 +194,14 @@ class Follower:
             speed = follow_speed(dist, radial, pc, obstacles.free - self.config.obstacles.distance)
             cmd = pursuit_command(pose, self.path, st.target.position, speed, pc, *self._others(target_xy))
             return rate_limit(cmd, self.command, dt, pc)
-        if state is State.ROTATE and st.target is not None:
+        if state is State.ROTATE and st.target is not None and self._people_clear(st.target.id):
             # face the way the worker went (the string-pulled goal; the worker when in clear view): a 360° lidar
             # keeps the worker in view anyway, and turning to face a worker picking at a tree points the robot
             # into the canopy
             goal = self.path.goal(pose, st.target.position, *self._others(target_xy))
             return rotate_command(float(np.arctan2(goal[1], goal[0])), pc)
-        if state is State.EMERGENCY_STOP and st.target is not None and self._may_turn(target_xy):
+        if state is State.EMERGENCY_STOP and st.target is not None and self._may_turn(target_xy) \
+                and self._people_clear(st.target.id):
             goal = self.path.goal(pose, st.target.position, *self._others(target_xy))  # face where the worker went, so the corridor may clear
             return rotate_command(float(np.arctan2(goal[1], goal[0])), pc)
         return STOPPED
@@ -204,6 +214,16 @@ class Follower:
         if target_xy is not None:
             pts = pts[np.hypot(pts[:, 0] - target_xy[0], pts[:, 1] - target_xy[1]) > cfg.obstacles.target_clearance]
         return pts, cfg.half_width + cfg.obstacles.lateral_margin, cfg.front_offset + cfg.obstacles.distance
+
+    def _people_clear(self, target_id: int) -> bool:
+        """No other tracked person within the swept circle + ``PEOPLE_TURN_MARGIN``: turning in place is safe.
+
+        A person walking by at 1.2 m/s covers ≈ 0.5 m while a turn at 1 rad/s is stopped (latency, one scan,
+        the base's yaw deceleration), so people get a wider berth than static things.
+        """
+        cfg = self.config
+        reach = float(np.hypot(cfg.front_offset, cfg.half_width)) + PEOPLE_TURN_MARGIN
+        return all(float(np.hypot(*xy)) > reach for tid, xy in self._people_xy.items() if tid != target_id)
 
     def _may_turn(self, target_xy) -> bool:
         """Whether turning in place is safe: nothing but the target within the swept circle + ``rotate_clear``."""

@@ -17,7 +17,10 @@ the laser points directly. Here:
 4. ``emergency`` when an obstacle has a point within ``distance`` of the front;
    ``free`` is the distance from the front to the nearest obstacle point (for the
    speed cap ``v ≤ √(2·a·free)``, :mod:`pomona.follow.pursuit`);
-5. ``invalid_fraction``: the share of the beams pointing into the near corridor
+5. :func:`footprint_clearance`: anything but the target closer than
+   ``side_clearance`` to the footprint — a person passing at the side — stops the
+   robot too (an emergency stop; seed 001 watches only the front, a lidar sees all round);
+6. ``invalid_fraction``: the share of the beams pointing into the near corridor
    that are NaN, −inf or not above ``range_min`` (REP 117: erroneous or too close;
    +inf is "no return" and is fine) — the supervisor goes fail-safe when it
    cannot see ahead.
@@ -108,6 +111,21 @@ def nearest_other(scan: LaserScan, target_xy: np.ndarray | None, clearance: floa
     if target_xy is not None and np.all(np.isfinite(target_xy)):
         pts = pts[np.hypot(pts[:, 0] - target_xy[0], pts[:, 1] - target_xy[1]) > clearance]
     return float(np.hypot(pts[:, 0], pts[:, 1]).min()) if pts.shape[0] else float("inf")
+
+
+def footprint_clearance(points: np.ndarray, cfg: FollowConfig, target_xy: np.ndarray | None = None) -> float:
+    """Distance (m) from the robot's footprint to the nearest scan point that is not the target (inf: none).
+
+    The footprint is the rectangle ``|x| ≤ front_offset``, ``|y| ≤ half_width`` about the laser.
+    """
+    pts = points
+    if target_xy is not None and np.all(np.isfinite(target_xy)) and pts.shape[0]:
+        pts = pts[np.hypot(pts[:, 0] - target_xy[0], pts[:, 1] - target_xy[1]) > cfg.obstacles.target_clearance]
+    if not pts.shape[0]:
+        return float("inf")
+    ex = np.maximum(np.abs(pts[:, 0]) - cfg.front_offset, 0.0)
+    ey = np.maximum(np.abs(pts[:, 1]) - cfg.half_width, 0.0)
+    return float(np.hypot(ex, ey).min())
 
 
 def _dbscan(pts: np.ndarray, eps: float) -> np.ndarray:
