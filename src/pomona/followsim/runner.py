@@ -97,8 +97,9 @@ def _visible(raw, walker_id: int, min_beams: int) -> bool:
     return int(np.count_nonzero((raw.label == labels.PERSON) & (raw.object_id == walker_id))) >= min_beams
 
 
-def _zone_hit(sim: Simulation, raw, cfg: FollowConfig, target_id: int, extra: float) -> bool:
-    """Truth: beams ending on anything but the ground and the target within ``distance + extra`` of the front."""
+def _zone_hit(sim: Simulation, raw, cfg: FollowConfig, target_id: int, extra: float, sides: bool = False) -> bool:
+    """Truth: beams ending on anything but the ground and the target within ``distance + extra`` of the front
+    (``sides``: or within ``side_clearance + extra`` of the footprint)."""
     p = sim.profile
     ang = p.angle_min + np.arange(p.n_beams) * p.angle_increment
     r = raw.true_range
@@ -110,6 +111,10 @@ def _zone_hit(sim: Simulation, raw, cfg: FollowConfig, target_id: int, extra: fl
     ahead = x - cfg.front_offset
     half = cfg.half_width + cfg.obstacles.lateral_margin + min(extra, 0.0)
     inside = (ahead >= 0) & (ahead <= cfg.obstacles.distance + extra) & (np.abs(y) <= half)
+    if sides:  # or beside the robot, within the side clearance (+ extra) of its footprint
+        ex = np.maximum(np.abs(x) - cfg.front_offset, 0.0)
+        ey = np.maximum(np.abs(y) - cfg.half_width, 0.0)
+        inside |= np.hypot(ex, ey) < cfg.obstacles.side_clearance + max(extra, 0.0)
     return int(np.count_nonzero(inside)) >= cfg.obstacles.min_points
 
 
@@ -226,4 +231,4 @@ def _log_frame(sim, frames: FrameLog, raw, people: list[dict], step: FollowStep 
     others = [q["centre_laser"][:2] for q in people if q["id"] != target_walker]
     frames.others_xy.append(np.array(others, float).reshape(-1, 2))
     frames.hazard.append(_zone_hit(sim, raw, cfg, target_walker, -HAZARD_TOLERANCE))
-    frames.emergency_justified.append(_zone_hit(sim, raw, cfg, target_walker, 0.3))
+    frames.emergency_justified.append(_zone_hit(sim, raw, cfg, target_walker, 0.3, sides=True))

@@ -7,7 +7,8 @@
   collisions (a collision is an episode of overlap with a person, an obstacle or a
   trunk, counted once however long it lasts);
 * emergency stops, each *justified* when the truth shows something other than the
-  target within 1.3 m of the front in the robot's corridor at that scan;
+  target within 1.3 m of the front in the robot's corridor, or within 0.6 m of its
+  sides (the side clearance + 0.3 m), at that scan;
 * the following distance (true distance from the front edge to the target) while
   the supervisor is in ``follow``; the share of scans in each supervisor state;
 * the supervisor's decision time per scan (CPU s of :meth:`Follower.on_scan`).
