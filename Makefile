@@ -33,7 +33,8 @@ test: sysdeps $(STAMP)
 test-fast: $(STAMP)
 	$(BIN)/python -m pytest -q -m "not slow"
 
-# The quick benchmarks; bench_legs.py (~30 min) and bench_torso.py (~11 min) run by hand (BENCHMARKS.md).
+# The quick benchmarks; bench_legs.py (~30 min), bench_torso.py (~11 min) and the 1,000-run fault campaign
+# (`pomona follow faults --runs 1000 --jobs 2`, ~7 min) run by hand (BENCHMARKS.md).
 bench: $(STAMP) $(PEERS)
 	$(BIN)/python benchmarks/bench_sim.py
 	$(BIN)/python benchmarks/bench_read.py
@@ -42,6 +43,8 @@ bench: $(STAMP) $(PEERS)
 	$(BIN)/python benchmarks/bench_tracker.py
 	$(BIN)/python benchmarks/bench_tracking.py
 	$(BIN)/python benchmarks/bench_pipeline_real.py
+	$(BIN)/python benchmarks/bench_follow_decision.py
+	$(BIN)/python benchmarks/bench_follow.py --seeds 1 2 3
 
 # Peer trackers for benchmarks/bench_tracking.py only (never imported by pomona). norfair
 # pins numpy<2 and rich<15 without needing them; --no-deps keeps the venv's numpy 2.
