@@ -34,7 +34,8 @@
   again for 2 s). While verifying, the supervisor pauses (seed 001's re-identification state).
 
 Positions are in the tracker's fixed frame; the prediction of a vanished target is
-its last position moved by its last velocity for at most ``PREDICT_HORIZON_S`` (1 s).
+its last position moved by its last velocity for at most ``PREDICT_HORIZON_S`` (1 s),
+``CROSSING_HORIZON_S`` (3 s) when it vanished in a crossing (people walk on through one).
 """
 
 from __future__ import annotations
@@ -51,6 +52,7 @@ PREDICT_HORIZON_S = 1.0
 REOFFER_NS = 2_000_000_000  # a rejected track is offered again after 2 s
 STATIC_AGE_S, STATIC_MOVE = 6.0, 0.5  # a track this old that never moved this far is static (pickers stop 2–4 s)
 STATIC_PENALTY = 2.0  # m added to a static track's distance when choosing a candidate
+CROSSING_HORIZON_S = 3.0  # after a crossing, the target's course is extrapolated this long: people walk on through it
 SWITCH_MARGIN = 0.3  # m: after a crossing, another track nearer the target's course by this takes the lock
 POSITION_RADIUS = 4.0  # beyond this from where the target should be, only the verifier can accept a candidate
 CROSSING_DISTANCE = 0.8  # m between two people's centres: close enough for a tracker to swap them
@@ -114,7 +116,8 @@ class TargetLock:
         """Where the target should be now (fixed frame): last position + last velocity × min(dt, horizon)."""
         if self.last_xy is None:
             return None
-        dt = min(max((stamp_ns - self.last_ns) * 1e-9, 0.0), PREDICT_HORIZON_S)
+        horizon = CROSSING_HORIZON_S if self.trigger == "crossing" else PREDICT_HORIZON_S
+        dt = min(max((stamp_ns - self.last_ns) * 1e-9, 0.0), horizon)
         return self.last_xy + self.last_vel * dt
 
     def update(self, stamp_ns: int, tracks: list[Track], signatures: dict[int, np.ndarray],
@@ -201,7 +204,7 @@ class TargetLock:
             self._start_verify("jump", stamp_ns, events, f"target jumped {np.hypot(*(t.position - pred)):.2f} m")
             if self.watching:  # during a crossing the track may already be the other person's: search from before it
                 self.last_xy, self.last_vel, self.last_ns = self._before_crossing
-                self.watching = False
+                self.watching, self.trigger = False, "crossing"
             return
         crossing = any(o.id != t.id and not o.misses and np.hypot(o.x - t.x, o.y - t.y) < CROSSING_DISTANCE
                        for o in tracks)
@@ -249,7 +252,7 @@ class TargetLock:
         other track must be nearer by ``SWITCH_MARGIN`` m.
         """
         bx, bv, bns = self._before_crossing
-        course = bx + bv * min(max((stamp_ns - bns) * 1e-9, 0.0), PREDICT_HORIZON_S)
+        course = bx + bv * min(max((stamp_ns - bns) * 1e-9, 0.0), CROSSING_HORIZON_S)
         d_t = float(np.hypot(*(t.position - course)))
         others = [o for o in tracks if o.id in self.crossers and not o.misses]
         if not others:
