@@ -323,3 +323,16 @@ def test_reset_all_forgets_the_target():
     tl = locked_on_one()
     tl.reset_all()
     assert tl.status == "none" and tl.target_id is None and tl.predicted(0) is None
+
+
+def test_a_jump_during_a_crossing_searches_along_the_course_before_it():
+    """Target walking +x at 1 m/s; during a crossing its track jumps 1.2 m sideways (the tracker gave it to the other
+    person): verifying, and the search follows the pre-crossing course for up to 3 s, not 1 s."""
+    tl = locked_on_one(StubVerifier(ready=True, accept=True))
+    tl.update(100 * MS, [track(1, 2.1, 0.0, 1.0, 0.0, stamp_ns=100 * MS)], {1: SIG}, POSE)
+    tl.update(200 * MS, [track(1, 2.2, 0.0, 1.0, 0.0, stamp_ns=200 * MS), track(2, 2.5, 0.3, stamp_ns=200 * MS)],
+              {1: SIG, 2: SIG}, POSE)  # crossing (0.42 m apart): watching; the course is the one of 0.1 s
+    st = tl.update(300 * MS, [track(1, 2.3, 1.2, stamp_ns=300 * MS), track(2, 2.5, 0.3, stamp_ns=300 * MS)],
+                   {1: SIG, 2: SIG}, POSE)
+    assert st.status == "verifying" and st.trigger == "crossing"
+    np.testing.assert_allclose(tl.predicted(2_200 * MS), [2.1 + 2.1, 0.0])  # 2.1 s along the course (1 s: 3.1)

@@ -11,10 +11,9 @@
   *crossing* watch: while another person is within ``CROSSING_DISTANCE`` (where
   trackers swap ids) the verifier stops learning, and once they are apart the
   target track's next signatures are checked; a mismatch, or a jump during the
-  crossing, starts a verification from where the target was going before it. When
-  they part, the track of the crossing nearest the target's pre-crossing course
-  (by 0.3 m) takes the lock: a look-alike defeats any signature, not the way the two
-  walked;
+  crossing, starts a verification from where the target was going before it. The search
+  then follows the target's course for up to 3 s: a look-alike defeats any
+  signature, not the way the two walked;
 * ``lost`` — the target's track was deleted or not updated for ``lost_after_s``
   (*disappearance*). The robot stops; the lock never moves to another person
   silently: a track appearing near where the target should be (*reappearance*)
@@ -53,7 +52,6 @@ REOFFER_NS = 2_000_000_000  # a rejected track is offered again after 2 s
 STATIC_AGE_S, STATIC_MOVE = 6.0, 0.5  # a track this old that never moved this far is static (pickers stop 2–4 s)
 STATIC_PENALTY = 2.0  # m added to a static track's distance when choosing a candidate
 CROSSING_HORIZON_S = 3.0  # after a crossing, the target's course is extrapolated this long: people walk on through it
-SWITCH_MARGIN = 0.3  # m: after a crossing, another track nearer the target's course by this takes the lock
 POSITION_RADIUS = 4.0  # beyond this from where the target should be, only the verifier can accept a candidate
 CROSSING_DISTANCE = 0.8  # m between two people's centres: close enough for a tracker to swap them
 
@@ -91,7 +89,6 @@ class TargetLock:
         self.last_ns = 0
         self._forget_candidate()
         self.watching, self.watch_sigs = False, []
-        self.crossers: set[int] = set()
         self._before_crossing: tuple[np.ndarray, np.ndarray, int] | None = None
         self._alone = False
         self._first: dict[int, tuple[np.ndarray, int, float]] = {}
@@ -213,19 +210,8 @@ class TargetLock:
         if crossing:  # someone close: a tracker may swap the two; stop learning and check the target afterwards
             if not self.watching:
                 events.append(f"crossing: another person within {CROSSING_DISTANCE:g} m of the target; watching")
-                self.crossers = set()
-            self.crossers |= {o.id for o in tracks if o.id != t.id and not o.misses
-                              and np.hypot(o.x - t.x, o.y - t.y) < CROSSING_DISTANCE}
             self.watching, self.watch_sigs = True, []
             return
-        if self.watching and not self.watch_sigs:  # the crossing just ended: who carries on the target's way?
-            other = self._continuation(t, tracks, stamp_ns)
-            if other is not None:
-                events.append(f"after a crossing track {other.id} continues the target's way, not track {t.id}: "
-                              "switched")
-                self.target_id, t = other.id, other
-                self.last_xy, self.last_vel, self.last_ns = t.position.copy(), t.velocity.copy(), stamp_ns
-                sig = signatures.get(t.id)
         if self.watching:
             if sig is not None:
                 self.watch_sigs.append(sig)
@@ -243,22 +229,6 @@ class TargetLock:
         self._before_crossing = (t.position.copy(), t.velocity.copy(), stamp_ns)
         if sig is not None:
             self.verifier.learn(sig)
-
-    def _continuation(self, t: Track, tracks: list[Track], stamp_ns: int) -> Track | None:
-        """Another track of the crossing that is nearer the target's pre-crossing course than the target track is.
-
-        The course is the target's position and velocity before the crossing, extrapolated (up to
-        ``PREDICT_HORIZON_S``): a look-alike defeats any signature, but not the way the two walked. The
-        other track must be nearer by ``SWITCH_MARGIN`` m.
-        """
-        bx, bv, bns = self._before_crossing
-        course = bx + bv * min(max((stamp_ns - bns) * 1e-9, 0.0), CROSSING_HORIZON_S)
-        d_t = float(np.hypot(*(t.position - course)))
-        others = [o for o in tracks if o.id in self.crossers and not o.misses]
-        if not others:
-            return None
-        best = min(others, key=lambda o: float(np.hypot(*(o.position - course))))
-        return best if float(np.hypot(*(best.position - course))) + SWITCH_MARGIN < d_t else None
 
     def _crossing_mismatch(self, t: Track) -> str:
         """Why the target track after a crossing is not the target ('' when it is): the verifier's rejection.
