@@ -91,3 +91,10 @@ def test_follow_replay_keeps_the_target_on_a_labelled_person(tmp_path, bag):
     near = [np.hypot(*(L - (float(r["x"]), float(r["y"]))).T).min() < 0.6 for r, L in zip(rows, legs) if r["x"] and len(L)]
     assert len(near) > 0.7 * len(rows)
     assert np.mean(near) >= 0.9
+
+
+def test_follow_replay_of_a_missing_recording_writes_nothing(tmp_path):
+    """A recording that cannot be read: one error line, exit code 2, and no empty CSV left behind."""
+    res = run("follow", "replay", tmp_path / "none.bag", "--model", "legs", "--out", tmp_path / "t.csv")
+    assert res.exit_code == 2 and "none.bag" in res.output
+    assert not (tmp_path / "t.csv").exists()

@@ -56,23 +56,30 @@ def replay_recording(path: str | Path, follower: Follower, sink: Callable[[Laser
 
 
 class TargetCsv:
-    """Writes ``stamp_ns,x,y,state`` rows (x, y empty without a target); a context manager."""
+    """Writes ``stamp_ns,x,y,state`` rows (x, y empty without a target); a context manager.
+
+    The file is created with the first row, so a recording that cannot be read leaves no empty CSV
+    behind, and one that breaks part way keeps the rows written before.
+    """
 
     def __init__(self, path: str | Path) -> None:
         self.path = Path(path)
         self.rows = 0
+        self._f = None
 
     def __enter__(self) -> TargetCsv:
-        self._f = open(self.path, "w", newline="")
-        self._w = csv.writer(self._f)
-        self._w.writerow(CSV_HEADER)
         return self
 
     def write(self, scan: LaserScan, step: FollowStep) -> None:
         """One row for ``step``."""
+        if self._f is None:
+            self._f = open(self.path, "w", newline="")
+            self._w = csv.writer(self._f)
+            self._w.writerow(CSV_HEADER)
         xy = ("", "") if step.target_xy is None else (f"{step.target_xy[0]:.4f}", f"{step.target_xy[1]:.4f}")
         self._w.writerow((step.stamp_ns, *xy, step.state.value))
         self.rows += 1
 
     def __exit__(self, *exc) -> None:
-        self._f.close()
+        if self._f is not None:
+            self._f.close()

@@ -175,6 +175,10 @@ def run_follow(scn: Scenario, seed: int, *, duration: float | None = None, model
                 progress(i + 1, len(sim.scan_times))
         if bag is not None:
             bag.close()
+    except KeyboardInterrupt:
+        if bag is not None:  # keep what was simulated: a valid, shorter bag
+            bag.close()
+        raise
     except BaseException:
         if bag is not None:
             bag.abort()
