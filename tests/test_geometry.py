@@ -459,3 +459,11 @@ class TestInterpQuaternions:
     def test_unsorted_raises(self):
         with pytest.raises(ValueError, match="non-decreasing"):
             interp_quaternions([1], np.array([0, 10, 5]), np.tile(QI, (3, 1)))
+
+
+def test_rect_distance_is_signed_and_hand_computable():
+    """Rectangle 2 × 1 (half 1, 0.5): outside along x, at a corner, on the edge, inside (negative)."""
+    from pomona.geometry import rect_distance
+
+    d = rect_distance(np.array([[3.0, 0.0], [4.0, 4.5], [1.0, 0.2], [0.0, 0.0], [0.9, 0.0]]), 1.0, 0.5)
+    np.testing.assert_allclose(d, [2.0, 5.0, 0.0, -0.5, -0.1])

@@ -49,6 +49,13 @@ def se2_apply(pose: np.ndarray, points: np.ndarray) -> np.ndarray:
     return np.column_stack((c * pts[:, 0] - s * pts[:, 1] + x, s * pts[:, 0] + c * pts[:, 1] + y))
 
 
+def rect_distance(points: np.ndarray, half_x: float, half_y: float) -> np.ndarray:
+    """Signed distance of ``(N, 2)`` points from the rectangle ``|x| ≤ half_x, |y| ≤ half_y`` (negative inside)."""
+    e = np.abs(np.asarray(points, float).reshape(-1, 2)) - (half_x, half_y)
+    outside = np.hypot(np.maximum(e[:, 0], 0.0), np.maximum(e[:, 1], 0.0))
+    return outside + np.minimum(np.maximum(e[:, 0], e[:, 1]), 0.0)
+
+
 # ---------------------------------------------------------------- quaternions / SE(3)
 def quat_to_matrix(q: np.ndarray) -> np.ndarray:
     """Rotation matrix (3×3, or (N,3,3)) of unit quaternion(s) ``(x, y, z, w)``."""

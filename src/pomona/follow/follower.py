@@ -134,8 +134,9 @@ class Follower:
         t_tracked = time.perf_counter()
         tracks = frame.confirmed(scan_frame=False)
         self._scan, self._pts = scan, scan.points()  # valid beams' end points, shared by the stages below
-        self._people_xy = {t.id: t.position for t in frame.confirmed(scan_frame=True)}
-        sigs = self._signatures(scan, frame.confirmed(scan_frame=True))
+        in_scan = frame.confirmed(scan_frame=True)
+        self._people_xy = {t.id: t.position for t in in_scan}
+        sigs = self._signatures(scan, in_scan)
         st: LockStatus = self.lock.update(scan.stamp_ns, tracks, sigs, pose)
         events += st.events
         target_xy = dist = None

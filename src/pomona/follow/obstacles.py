@@ -36,6 +36,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from pomona.follow.config import FollowConfig
+from pomona.geometry import rect_distance
 from pomona.types import LaserScan
 
 
@@ -123,9 +124,7 @@ def footprint_clearance(points: np.ndarray, cfg: FollowConfig, target_xy: np.nda
         pts = pts[np.hypot(pts[:, 0] - target_xy[0], pts[:, 1] - target_xy[1]) > cfg.obstacles.target_clearance]
     if not pts.shape[0]:
         return float("inf")
-    ex = np.maximum(np.abs(pts[:, 0]) - cfg.front_offset, 0.0)
-    ey = np.maximum(np.abs(pts[:, 1]) - cfg.half_width, 0.0)
-    return float(np.hypot(ex, ey).min())
+    return float(max(rect_distance(pts, cfg.front_offset, cfg.half_width).min(), 0.0))
 
 
 def _dbscan(pts: np.ndarray, eps: float) -> np.ndarray:

@@ -13,6 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pomona.geometry import rect_distance, se2_apply, se2_inverse
+
 BOX_STEP = 0.05
 
 
@@ -41,13 +43,8 @@ class Clearance:
 
 def footprint_distance(points: np.ndarray, pose: tuple[float, float, float], size: tuple[float, ...]) -> np.ndarray:
     """Signed distance of ``(N, 2)`` points from the robot rectangle at ``pose`` (negative inside)."""
-    x, y, yaw = pose
-    c, s = np.cos(yaw), np.sin(yaw)
-    d = np.asarray(points, float).reshape(-1, 2) - (x, y)
-    q = np.column_stack((c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]))
-    e = np.abs(q) - np.array([size[0], size[1]]) / 2.0
-    outside = np.hypot(np.maximum(e[:, 0], 0.0), np.maximum(e[:, 1], 0.0))
-    return outside + np.minimum(np.maximum(e[:, 0], e[:, 1]), 0.0)
+    local = se2_apply(se2_inverse(np.asarray(pose, float)), points)
+    return rect_distance(local, size[0] / 2.0, size[1] / 2.0)
 
 
 def box_outline(x: float, y: float, yaw: float, half_x: float, half_y: float, step: float = BOX_STEP) -> np.ndarray:
@@ -60,8 +57,18 @@ def box_outline(x: float, y: float, yaw: float, half_x: float, half_y: float, st
     return local @ np.array([[c, s], [-s, c]]) + (x, y)
 
 
-def clearances(world, t: float, pose: tuple[float, float, float], size, target_id: int) -> Clearance:
-    """The robot's clearances at time ``t`` with its base at ``pose`` (x, y, yaw) in ``world``."""
+def trunk_table(world) -> tuple[np.ndarray, np.ndarray]:
+    """The world's trunk positions ``(n, 2)`` and radii ``(n,)`` (map), for :func:`clearances`."""
+    xy = np.array([(tr.x, tr.y) for tr in world.trees], float).reshape(-1, 2)
+    return xy, np.array([tr.trunk_radius for tr in world.trees], float)
+
+
+def clearances(world, t: float, pose: tuple[float, float, float], size, target_id: int,
+               trunks: tuple[np.ndarray, np.ndarray] | None = None) -> Clearance:
+    """The robot's clearances at time ``t`` with its base at ``pose`` (x, y, yaw) in ``world``.
+
+    ``trunks``: :func:`trunk_table` of the world, if the caller keeps it (it does not change during a run).
+    """
     tgt = other = obs = trunk = np.inf
     for w in world.walkers:
         if not bool(w.script.present(t)):
@@ -74,9 +81,8 @@ def clearances(world, t: float, pose: tuple[float, float, float], size, target_i
             other = min(other, d)
     for o in world.obstacles_at(t):
         obs = min(obs, float(footprint_distance(box_outline(o.x, o.y, o.yaw, o.half_x, o.half_y), pose, size).min()))
-    if world.trees:
-        xy = np.array([(tr.x, tr.y) for tr in world.trees])
-        r = np.array([tr.trunk_radius for tr in world.trees])
+    xy, r = trunk_table(world) if trunks is None else trunks
+    if len(xy):
         near = np.hypot(xy[:, 0] - pose[0], xy[:, 1] - pose[1]) < 3.0
         if near.any():
             trunk = float((footprint_distance(xy[near], pose, size) - r[near]).min())

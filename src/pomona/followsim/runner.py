@@ -30,7 +30,8 @@ import numpy as np
 
 from pomona.errors import ConfigError
 from pomona.follow import Follower, FollowConfig, FollowStep
-from pomona.followsim.clearance import Clearance, clearances
+from pomona.followsim.clearance import Clearance, clearances, trunk_table
+from pomona.geometry import rect_distance, se2_compose
 from pomona.followsim.mcap import FollowBag
 from pomona.sim import labels
 from pomona.sim.recorder import Simulation
@@ -112,9 +113,8 @@ def _zone_hit(sim: Simulation, raw, cfg: FollowConfig, target_id: int, extra: fl
     half = cfg.half_width + cfg.obstacles.lateral_margin + min(extra, 0.0)
     inside = (ahead >= 0) & (ahead <= cfg.obstacles.distance + extra) & (np.abs(y) <= half)
     if sides:  # or beside the robot, within the side clearance (+ extra) of its footprint
-        ex = np.maximum(np.abs(x) - cfg.front_offset, 0.0)
-        ey = np.maximum(np.abs(y) - cfg.half_width, 0.0)
-        inside |= np.hypot(ex, ey) < cfg.obstacles.side_clearance + max(extra, 0.0)
+        gap = rect_distance(np.column_stack((x, y)), cfg.front_offset, cfg.half_width)
+        inside |= gap < cfg.obstacles.side_clearance + max(extra, 0.0)
     return int(np.count_nonzero(inside)) >= cfg.obstacles.min_points
 
 
@@ -134,6 +134,7 @@ def run_follow(scn: Scenario, seed: int, *, duration: float | None = None, model
     cfg = config or FollowConfig()
     sim = Simulation(scn, seed, duration)
     follower = Follower(model, cfg, tracker_config)
+    trunks = trunk_table(sim.world)  # static for the run
     frames, ticks, steps, decision = FrameLog(), TickLog(), [], []
     ns0 = int(scn.start_time_s) * 1_000_000_000
     tick_dt = 1.0 / tick_hz
@@ -148,7 +149,7 @@ def run_follow(scn: Scenario, seed: int, *, duration: float | None = None, model
                 cmd = follower.tick(ns0 + int(round(t_tick * 1e9)))
                 sim.traj.command = (cmd.v, cmd.w)
                 sim.traj.advance_to(t_tick + tick_dt)
-                _log_tick(sim, ticks, t_tick, cmd, last_delivery, target_walker, cfg)
+                _log_tick(sim, ticks, t_tick, cmd, last_delivery, target_walker, trunks)
                 if bag is not None:
                     bag.tick(t_tick, cmd)
                 n_tick += 1
@@ -185,22 +186,18 @@ def run_follow(scn: Scenario, seed: int, *, duration: float | None = None, model
         raise
     finally:
         sim.lidar.close()
-    trees = np.array([(tr.x, tr.y) for tr in sim.world.trees]).reshape(-1, 2)
     return FollowRun(scn.name, int(seed), sim.duration, target_walker, frames, ticks, steps,
-                     list(follower.supervisor.transitions), decision, None if out is None else Path(out), trees)
+                     list(follower.supervisor.transitions), decision, None if out is None else Path(out), trunks[0])
 
 
 def _odom_laser_pose(sim: Simulation, t: float) -> np.ndarray:
     """The laser's planar pose in ``odom`` at ``t`` from the wheel odometry (what a real robot would have)."""
     tr = sim.traj
     k = int(np.clip(np.searchsorted(tr.t, t), 0, tr.n - 1))
-    x, y, yaw = tr.odom_xyyaw[k]
-    mx, my = sim.mount_t[0], sim.mount_t[1]
-    c, s = np.cos(yaw), np.sin(yaw)
-    return np.array([x + c * mx - s * my, y + s * mx + c * my, yaw])
+    return se2_compose(tr.odom_xyyaw[k], np.array([sim.mount_t[0], sim.mount_t[1], 0.0]))
 
 
-def _log_tick(sim, ticks: TickLog, t: float, cmd, last_delivery: float, target_walker: int, cfg) -> None:
+def _log_tick(sim, ticks: TickLog, t: float, cmd, last_delivery: float, target_walker: int, trunks) -> None:
     tr = sim.traj
     k = tr.n - 1
     ticks.t.append(t)
@@ -216,7 +213,7 @@ def _log_tick(sim, ticks: TickLog, t: float, cmd, last_delivery: float, target_w
     ticks.worker_xy.append(tuple(np.asarray(w.script.position(float(tr.t[k])), float).reshape(2)) if here
                            else (np.nan, np.nan))
     ticks.clearance.append(clearances(sim.world, float(tr.t[k]), (st.x, st.y, st.yaw), sim.scn.robot.size,
-                                      target_walker))
+                                      target_walker, trunks))
 
 
 def _log_frame(sim, frames: FrameLog, raw, people: list[dict], step: FollowStep | None, t0: float,
