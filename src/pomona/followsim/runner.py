@@ -139,7 +139,6 @@ def run_follow(scn: Scenario, seed: int, *, duration: float | None = None, model
     ns0 = int(scn.start_time_s) * 1_000_000_000
     tick_dt = 1.0 / tick_hz
     n_tick, last_delivery = 0, -np.inf
-    p = sim.profile
     bag = FollowBag(sim, out, overwrite) if out is not None else None
     try:
         for i, t0 in enumerate(sim.scan_times):
@@ -154,10 +153,7 @@ def run_follow(scn: Scenario, seed: int, *, duration: float | None = None, model
                     bag.tick(t_tick, cmd)
                 n_tick += 1
             raw = sim.cast_scan(float(t0))
-            stamp = ns0 + int(round(float(t0) * 1e9))
-            scan = LaserScan(raw.ranges, p.angle_min, p.angle_increment, p.range_min, p.range_max, stamp_ns=stamp,
-                             frame_id=scn.lidar.frame_id, intensities=raw.intensities, scan_time=p.scan_time,
-                             time_increment=p.time_increment)
+            scan = sim.laser_scan(raw, float(t0))
             pose = _odom_laser_pose(sim, float(t0))
             seen, seen_pose = (scan, pose) if scan_filter is None else scan_filter(i, float(t0), scan, pose)
             people = sim.people_truth(float(t0), raw)

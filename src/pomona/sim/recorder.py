@@ -136,6 +136,13 @@ class Simulation:
 
         return self.lidar.cast(w, pose_chunk, w.robot_body)
 
+    def laser_scan(self, raw: RawScan, t0: float) -> LaserScan:
+        """The :class:`LaserScan` a driver would publish for the scan cast at ``t0`` (stamp: its first beam)."""
+        p = self.profile
+        return LaserScan(raw.ranges, p.angle_min, p.angle_increment, p.range_min, p.range_max, stamp_ns=_ns(self.scn, t0),
+                         frame_id=self.scn.lidar.frame_id, intensities=raw.intensities, scan_time=p.scan_time,
+                         time_increment=p.time_increment)
+
     def pose_world(self, t: float) -> None:
         """Pose walkers and robot at time ``t`` (s), e.g. before rendering a camera."""
         bpos, brot = self.traj.pose_at(np.array([t]))
@@ -306,15 +313,12 @@ def _record(sim: Simulation, bag: BagWriter, cameras: list, summary: SimSummary,
                 bag.write(ins.topic, stamp, ins.message(k, stamp, pos[k], quat[k], float(tr.v[k]), float(tr.w[k])))
             k_next += 1
 
-    p = sim.profile
     for i, t0 in enumerate(sim.scan_times):
         raw = sim.cast_scan(float(t0))
         stamp = _ns(scn, float(t0))
         log = _ns(scn, float(t0) + sim.lidar.scan_duration)
         flush(log)
-        scan = LaserScan(raw.ranges, p.angle_min, p.angle_increment, p.range_min, p.range_max, stamp_ns=stamp,
-                         frame_id=frame, intensities=raw.intensities, scan_time=p.scan_time,
-                         time_increment=p.time_increment)
+        scan = sim.laser_scan(raw, float(t0))
         bag.write("/scan", log, to_ros.laserscan_msg(scan))
         bag.write("/truth/beams", log, _beams_msg(raw, stamp, frame))
         bag.write("/truth/people", log, people_msg(sim.people_truth(float(t0), raw), stamp, frame))
