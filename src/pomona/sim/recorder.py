@@ -19,6 +19,27 @@ topic               type                            content
                                                     (:mod:`pomona.sim.ins`: noise, drift, jumps)
 ==================  ==============================  ==========================================
 
+With ``rolling:`` (a servo rolling the lidar about x, seed 004; :mod:`pomona.sim.rolling`)
+each chunk of a scan is cast from the rolled laser pose at its time, and there are
+also (default names, see :class:`~pomona.sim.scenario.RollingConfig`):
+
+=======================  ==================================  =====================================
+topic                    type                                content
+=======================  ==================================  =====================================
+``/servo``               sensor_msgs/msg/JointState          the encoder: name ``[lidar_roll]``,
+                                                             position ``[θ measured, rad]``; stamp
+                                                             and log time = the encoder's stamp
+``/wheels``              sensor_msgs/msg/JointState          at the odometry rate: velocity of
+                                                             ``front_left, rear_left, front_right,
+                                                             rear_right`` (rad/s)
+``/truth/servo``         sensor_msgs/msg/JointState          true θ (rad) and dθ/dt (rad/s) at the
+                                                             true sample times
+``/truth/extrinsics``    geometry_msgs/msg/TransformStamped  latched: ``laser_mount_rolled`` →
+                                                             ``laser`` (``R_c``, ``t_c``)
+=======================  ==================================  =====================================
+
+and ``/tf_static`` also holds ``base_link`` → ``laser_mount`` (``lidar.xyz``, identity).
+
 Same scenario, seed and duration → the same bytes.
 """
 
@@ -37,11 +58,12 @@ from pomona.io.typestore import get_typestore
 from pomona.io.writer import BagWriter
 from pomona.sensors import load_lidar_profile
 from pomona.sim import labels
+from pomona.sim import rolling as roll
 from pomona.sim.camera_stream import CameraStream
 from pomona.sim.ins import InsStream
 from pomona.sim.lidar import LidarSim, RawScan
 from pomona.sim.motion import Motion
-from pomona.sim.scenario import Scenario
+from pomona.sim.scenario import RollingConfig, Scenario
 from pomona.sim.world import World, build_world
 from pomona.types import Imu, LaserScan, Odometry, Pose3D, Transform
 
@@ -59,6 +81,25 @@ TOPICS = {
     "/truth/world": "pomona_msgs/msg/WorldTruth",
 }
 LATCHED = {"/tf_static", "/truth/world"}
+#: Extra topics of a rolling-lidar run (``scenario.rolling`` set), under their default names.
+ROLLING_TOPICS = {
+    "/servo": "sensor_msgs/msg/JointState",
+    "/wheels": "sensor_msgs/msg/JointState",
+    "/truth/servo": "sensor_msgs/msg/JointState",
+    "/truth/extrinsics": "geometry_msgs/msg/TransformStamped",
+}
+ROLLING_LATCHED = {"/truth/extrinsics"}
+
+
+def rolling_topics(cfg: RollingConfig) -> dict[str, tuple[str, bool]]:
+    """``{topic: (msgtype, latched)}`` of a rolling-lidar run under ``cfg``'s topic names."""
+    names = (cfg.servo_topic, cfg.wheels_topic, cfg.truth_servo_topic, cfg.truth_extrinsics_topic)
+    out = {name: (msgtype, default in ROLLING_LATCHED) for name, (default, msgtype) in zip(names, ROLLING_TOPICS.items())}
+    if len(out) != len(ROLLING_TOPICS):
+        from pomona.errors import ConfigError
+
+        raise ConfigError(f"rolling topic names must differ: {', '.join(names)}")
+    return out
 
 
 @dataclass
@@ -101,6 +142,7 @@ class Simulation:
         ss = np.random.SeedSequence(self.seed)
         world_ss, motion_ss, lidar_ss = ss.spawn(3)
         self.ins_seed = ss.spawn(1)[0]  # spawned after the others, so adding an INS changes no other stream
+        self.rolling_seed = ss.spawn(1)[0]  # likewise for a rolling lidar (encoder jitter, wheel noise)
         self.world: World = build_world(scn, np.random.default_rng(world_ss))
         self.profile = load_lidar_profile(scn.lidar.profile, scn.lidar.set)
         self.lidar = LidarSim(self.profile, scn.lidar.chunks, np.random.default_rng(lidar_ss), threads=threads)
@@ -108,6 +150,14 @@ class Simulation:
         if scn.robot.mode != "external":  # scripted drivers: the whole run can be integrated up front
             self.traj.advance_to(self.duration + self.lidar.scan_duration + 2.0 / scn.imu_rate_hz)
         self.mount_t, self.mount_r = _mount(scn)
+        self.servo: roll.ServoProfile | None = None
+        self.encoder: roll.EncoderSamples | None = None
+        if scn.rolling is not None:
+            enc_ss, wheel_ss = self.rolling_seed.spawn(2)
+            self.servo = roll.ServoProfile(scn.rolling)
+            self.extrinsic_r, self.extrinsic_t = roll.extrinsics(scn.rolling)
+            self.encoder = roll.encoder_samples(scn.rolling, self.servo, self.duration, np.random.default_rng(enc_ss))
+            self.wheel_rng = np.random.default_rng(wheel_ss)
         period = 1.0 / self.profile.rate_hz
         n = int(np.floor((self.duration - self.lidar.scan_duration) / period + 1e-9)) + 1
         self.scan_times = np.arange(max(n, 0)) * period
@@ -118,9 +168,17 @@ class Simulation:
                               f"({self.lidar.scan_duration:.3f} s)")
 
     def sensor_pose(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Sensor position(s) and rotation(s) in the world at time(s) ``t``."""
+        """Sensor position(s) and rotation(s) in the world at time(s) ``t``.
+
+        A rolling lidar (:mod:`pomona.sim.rolling`): ``laser`` in ``base_link`` is
+        ``lidar.xyz + R_x(θ(t)) t_c`` with the rotation ``R_x(θ(t)) R_c``.
+        """
         pos, rot = self.traj.pose_at(t)
-        return pos + rot @ self.mount_t, rot @ self.mount_r
+        if self.servo is None:
+            return pos + rot @ self.mount_t, rot @ self.mount_r
+        lt, lr = roll.laser_in_mount(self.servo.angle(np.atleast_1d(np.asarray(t, float))), self.extrinsic_r,
+                                     self.extrinsic_t)
+        return pos + np.einsum("nij,nj->ni", rot, self.mount_t + lt), rot @ lr
 
     def cast_scan(self, t0: float) -> RawScan:
         """Cast the scan whose first beam is at ``t0`` (s)."""
@@ -271,6 +329,56 @@ def simulate(
     return summary
 
 
+def joint_state_msg(stamp: int, names, position=(), velocity=(), effort=(), frame: str = ""):
+    """A ``sensor_msgs/JointState`` (empty arrays: not measured)."""
+    return get_typestore().types["sensor_msgs/msg/JointState"](
+        header=to_ros.header_msg(stamp, frame), name=list(names), position=np.asarray(position, np.float64),
+        velocity=np.asarray(velocity, np.float64), effort=np.asarray(effort, np.float64))
+
+
+class _RollingEvents:
+    """The extra streams of a rolling-lidar run: encoder and truth at 180 Hz (merged in log-time order), wheels.
+
+    Writes the latched ``/truth/extrinsics`` on creation.
+    """
+
+    def __init__(self, sim: Simulation, bag: BagWriter) -> None:
+        scn, rc, enc = sim.scn, sim.scn.rolling, sim.encoder
+        self.sim, self.bag, self.rc = sim, bag, rc
+        base = int(scn.start_time_s) * 1_000_000_000
+        true_ns = base + np.round(enc.true_time * 1e9).astype(np.int64)
+        meas_ns = base + np.round(enc.stamp * 1e9).astype(np.int64)
+        n = enc.true_time.size
+        ns = np.concatenate((true_ns, meas_ns))
+        kind = np.concatenate((np.zeros(n, np.int8), np.ones(n, np.int8)))  # 0 truth, 1 measured
+        order = np.lexsort((kind, ns))
+        self.ns, self.kind, self.index = ns[order], kind[order], np.concatenate((np.arange(n), np.arange(n)))[order]
+        self.j = 0
+        t0ns = base
+        pose = Pose3D(sim.extrinsic_t, matrix_to_quat(sim.extrinsic_r))
+        bag.write(rc.truth_extrinsics_topic, t0ns, to_ros.transform_stamped_msg(
+            Transform(t0ns, f"{rc.mount_frame}_rolled", scn.lidar.frame_id, pose)))
+
+    def write_before(self, until_ns: int) -> None:
+        """Write the encoder and truth samples logged before ``until_ns``."""
+        enc, rc, bag = self.sim.encoder, self.rc, self.bag
+        while self.j < self.ns.size and self.ns[self.j] < until_ns:
+            stamp, i = int(self.ns[self.j]), int(self.index[self.j])
+            if self.kind[self.j] == 0:
+                msg = joint_state_msg(stamp, [rc.joint_name], [enc.true_angle[i]], [enc.true_rate[i]])
+                bag.write(rc.truth_servo_topic, stamp, msg)
+            else:
+                bag.write(rc.servo_topic, stamp, joint_state_msg(stamp, [rc.joint_name], [enc.measured_angle[i]]))
+            self.j += 1
+
+    def write_wheels(self, stamp: int, v: float, w: float) -> None:
+        """The four wheel speeds (rad/s) of the true base motion ``(v, ω)`` with relative noise."""
+        robot = self.sim.scn.robot
+        noise = self.sim.wheel_rng.normal(0.0, robot.noise.wheel_speed_std, 4)
+        speeds = roll.wheel_speeds(v, w, robot.track_width, robot.wheel_radius, noise)
+        self.bag.write(self.rc.wheels_topic, stamp, joint_state_msg(stamp, roll.WHEEL_NAMES, velocity=speeds))
+
+
 def _record(sim: Simulation, bag: BagWriter, cameras: list, summary: SimSummary, classes: Counter,
             progress: Callable[[int, int], None] | None, controller: Controller | None,
             ins: InsStream | None = None) -> None:
@@ -284,11 +392,20 @@ def _record(sim: Simulation, bag: BagWriter, cameras: list, summary: SimSummary,
             bag.add_topic(topic, msgtype)
     if ins is not None:
         bag.add_topic(ins.topic, "nav_msgs/msg/Odometry")
+    rc = scn.rolling
+    if rc is not None:
+        for topic, (msgtype, latched) in rolling_topics(rc).items():
+            bag.add_topic(topic, msgtype, latched=latched)
     t0ns = _ns(scn, 0.0)
     mount = Pose3D(sim.mount_t, matrix_to_quat(sim.mount_r))
-    static = [Transform(t0ns, "base_link", frame, mount, static=True)] + [c.static_transform(t0ns) for c in cameras]
+    static = [Transform(t0ns, "base_link", frame, mount, static=True)]
+    if rc is not None:  # O3d: on the roll axis, axes of base_link
+        static.append(Transform(t0ns, "base_link", rc.mount_frame, Pose3D(sim.mount_t, np.array([0.0, 0.0, 0.0, 1.0])),
+                                static=True))
+    static += [c.static_transform(t0ns) for c in cameras]
     bag.write("/tf_static", t0ns, to_ros.tf_message(static))
     bag.write("/truth/world", t0ns, world_msg(sim, t0ns))
+    events = _RollingEvents(sim, bag) if rc is not None else None
     k_next = 0
 
     def flush(until_ns: int) -> None:
@@ -301,6 +418,8 @@ def _record(sim: Simulation, bag: BagWriter, cameras: list, summary: SimSummary,
         while k_next < n and _ns(scn, t[k_next]) <= until_ns:
             k = k_next
             stamp = _ns(scn, t[k])
+            if events is not None:
+                events.write_before(stamp)
             bag.write("/imu", stamp, to_ros.imu_msg(Imu(stamp, "base_link", iq[k], ig[k], ia[k])))
             if k % odom_step == 0:
                 ox, oy, oyaw = odom[k]
@@ -309,9 +428,13 @@ def _record(sim: Simulation, bag: BagWriter, cameras: list, summary: SimSummary,
                 bag.write("/odom", stamp, to_ros.odometry_msg(Odometry(stamp, "odom", "base_link", pose, [vm, 0, 0], [0, 0, wm])))
                 bag.write("/tf", stamp, to_ros.tf_message([Transform(stamp, "odom", "base_link", pose)]))
                 bag.write("/truth/pose", stamp, to_ros.pose_stamped_msg(stamp, "map", Pose3D(pos[k], quat[k])))
+                if events is not None:
+                    events.write_wheels(stamp, float(tr.v[k]), float(tr.w[k]))
             if ins is not None and ins.due(k):
                 bag.write(ins.topic, stamp, ins.message(k, stamp, pos[k], quat[k], float(tr.v[k]), float(tr.w[k])))
             k_next += 1
+        if events is not None:
+            events.write_before(until_ns + 1)
 
     for i, t0 in enumerate(sim.scan_times):
         raw = sim.cast_scan(float(t0))

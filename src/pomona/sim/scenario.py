@@ -3,7 +3,8 @@
 Built-in scenarios live in ``pomona/configs/scenarios/``; a user's own YAML file
 works the same way. Defaults follow the seeds: citrus orchard geometry from seed
 000 §2.1, clutter from seed 000 Table 6, walker speeds 0.6–1.5 m/s from seed 001,
-the kitchen set-up from seed 002 §2, trellised apple blocks and the GPS/INS from seed 003.
+the kitchen set-up from seed 002 §2, trellised apple blocks and the GPS/INS from seed 003,
+the rolling 2D lidar from seed 004.
 """
 
 from __future__ import annotations
@@ -180,6 +181,8 @@ class RobotConfig(ConfigModel):
     max_decel: float | None = Field(None, gt=0, description="braking limit (m/s²); None: max_accel (seed 001: braking sets the 1 m stop distance)")
     max_yaw_rate: float = Field(1.5, gt=0)
     track_width: float = Field(0.9, gt=0, description="seed 000 Table 1: 900 mm")
+    wheel_radius: float = Field(0.1, gt=0, description="wheel radius (m): wheel angular speed = rim speed / radius "
+                                "(the /wheels topic of a rolling-lidar run)")
     size: tuple[float, float, float] = (1.2, 0.9, 0.5)
     command_latency: float = Field(0.05, ge=0)
     noise: NoiseConfig = Field(default_factory=NoiseConfig)
@@ -216,6 +219,54 @@ class LidarMount(ConfigModel):
     set: list[str] = Field(default_factory=list, description="overrides of the profile (key=value)")
 
 
+class RollingConfig(ConfigModel):
+    """A servo rolling the 2D lidar about the robot's forward (x) axis (seed 004 §2.1–2.4).
+
+    See :mod:`pomona.sim.rolling` for the model. ``sweep``: a triangle wave between
+    −φ/2 and +φ/2 at ω (seed §2.2: φ = 60°, ω = 7.5°/s, sweep period T = φ/ω = 8 s);
+    ``revolve``: continuous rotation at ω (§3.1.1 indoor calibration: 27.5°/s). The
+    encoder (§2.3, Table 1) samples θ at ``encoder_rate_hz`` on its own clock. The
+    lidar's frame sits in the rolled servo frame with the assembly error
+    ``extrinsic_rpy_deg``/``extrinsic_xyz`` (§3.1.1: 1.293° / 13.1 mm between the two
+    half revolutions before calibration). With ``rolling`` set, ``lidar.rpy_deg``
+    must be zero: ``laser_mount`` (O3d) has the axes of ``base_link``.
+    """
+
+    mode: Literal["sweep", "revolve"] = Field("sweep", description="sweep: triangle wave ±φ/2; revolve: full turns")
+    phi_deg: float = Field(60.0, gt=0, lt=360, description="sweep: roll range φ (deg), the vertical FoV (seed Eq. 1)")
+    omega_deg_s: float = Field(7.5, gt=0, le=720, description="roll rate ω (deg/s); vertical resolution ω/f (seed Eq. 2)")
+    start_angle_deg: float | None = Field(None, description="θ at t = 0 (deg); None: −φ/2 (sweep), 0 (revolve)")
+    start_direction: Literal["up", "down"] = Field("up", description="up: θ increasing at t = 0 (revolve: the "
+                                                   "sense of rotation)")
+    encoder_rate_hz: float = Field(180.0, gt=0, le=10000, description="encoder output rate (seed §2.3: 180 Hz)")
+    encoder_phase_s: float = Field(0.0013, ge=0, description="encoder clock phase: samples at k/rate + phase (s), "
+                                   "below one period")
+    encoder_offset_s: float = Field(0.002, description="constant offset of the encoder's clock: published stamp = "
+                                    "true sample time + offset (+ jitter) (s)")
+    encoder_jitter_s: float = Field(0.0003, ge=0, description="Gaussian σ of the published stamp's jitter (s)")
+    encoder_resolution_deg: float = Field(0.08, ge=0, description="angle quantum (seed Table 1: SM100 0.08°); 0: none")
+    extrinsic_rpy_deg: tuple[float, float, float] = Field(
+        (0.0, 0.46, -0.45), description="assembly error: rotation R_c (roll, pitch, yaw deg) of laser in the rolled "
+        "servo frame; the defaults misalign two half revolutions by 1.29° / 13.1 mm, as the seed's §3.1.1 before calibration")
+    extrinsic_xyz: tuple[float, float, float] = Field(
+        (0.0, 0.0041, -0.0051), description="assembly error: translation t_c (m) of laser in the rolled servo frame")
+    mount_frame: str = Field("laser_mount", description="O3d: on the roll axis at lidar.xyz, axes of base_link")
+    joint_name: str = Field("lidar_roll", description="JointState name of the servo")
+    servo_topic: str = Field("/servo", description="measured angle, sensor_msgs/JointState")
+    wheels_topic: str = Field("/wheels", description="four wheel speeds, sensor_msgs/JointState")
+    truth_servo_topic: str = Field("/truth/servo", description="true angle at the true sample times")
+    truth_extrinsics_topic: str = Field("/truth/extrinsics", description="latched R_c, t_c (TransformStamped)")
+
+    @model_validator(mode="after")
+    def _check(self) -> RollingConfig:
+        if self.encoder_phase_s >= 1.0 / self.encoder_rate_hz:
+            raise ValueError(f"encoder_phase_s {self.encoder_phase_s:g} must be below one encoder period "
+                             f"({1.0 / self.encoder_rate_hz:g} s)")
+        if self.mode == "sweep" and self.start_angle_deg is not None and abs(self.start_angle_deg) > self.phi_deg / 2 + 1e-9:
+            raise ValueError(f"start_angle_deg {self.start_angle_deg:g} is outside the sweep ±{self.phi_deg / 2:g}°")
+        return self
+
+
 class Scenario(ConfigModel):
     """A complete simulated run."""
 
@@ -233,6 +284,7 @@ class Scenario(ConfigModel):
     lidar: LidarMount = Field(default_factory=LidarMount)
     cameras: list[CameraConfig] = Field(default_factory=list, description="RGB-D cameras on the robot (rendered)")
     ins: InsConfig | None = Field(None, description="a GPS/INS pose stream in map (seed 003); None: none")
+    rolling: RollingConfig | None = Field(None, description="a servo rolling the lidar about x (seed 004); None: fixed")
     odom_rate_hz: float = Field(50.0, gt=0)
     imu_rate_hz: float = Field(200.0, gt=0)
     start_time_s: int = Field(1_700_000_000, ge=0, description="epoch seconds of the first stamp")
@@ -247,6 +299,9 @@ class Scenario(ConfigModel):
             ratio = self.imu_rate_hz / self.ins.rate_hz
             if ratio < 1 - 1e-9 or abs(ratio - round(ratio)) > 1e-6:
                 raise ValueError(f"ins.rate_hz {self.ins.rate_hz:g} must divide imu_rate_hz {self.imu_rate_hz:g}")
+        if self.rolling is not None and any(a != 0 for a in self.lidar.rpy_deg):
+            raise ValueError("a rolling lidar needs lidar.rpy_deg [0, 0, 0] (laser_mount has the axes of base_link; "
+                             "put an assembly error in rolling.extrinsic_rpy_deg)")
         names = [c.name for c in self.cameras]
         if len(names) != len(set(names)):
             raise ValueError("camera names must be unique")

@@ -28,8 +28,8 @@ terrain:
   undulation: 0.05
 robot:
   mode: path
-  start: [1.0, -2.0, 0.0]
-  path: [[32.0, -2.0]]
+  start: [1.0, 0.0, 0.0]        # the centre line between the rows at y = -2 and 2
+  path: [[32.0, 0.0]]
   speed: 0.5
   size: [0.9, 0.6, 0.4]
 lidar:
