@@ -155,3 +155,6 @@ app.add_typer(_follow_app, name="follow")
 
 if __name__ == "__main__":  # pragma: no cover
     sys.exit(main())
+from pomona.cli.rows import app as _rows_app  # noqa: E402
+
+app.add_typer(_rows_app, name="rows")

@@ -156,3 +156,19 @@ def camera_info_msg(stamp_ns: int, frame_id: str, width: int, height: int, K: np
         binning_x=0, binning_y=0,
         roi=t["sensor_msgs/msg/RegionOfInterest"](x_offset=0, y_offset=0, height=0, width=0, do_rectify=False),
     )
+
+
+def pointcloud2_msg(stamp_ns: int, frame_id: str, xyz: np.ndarray, intensity: np.ndarray | None = None):
+    """``sensor_msgs/PointCloud2`` (unorganised, little-endian float32 ``x, y, z`` [+ ``intensity``]) of ``(N, 3)`` points."""
+    t = _t()
+    xyz = np.asarray(xyz, dtype=np.float64).reshape(-1, 3)
+    names = ["x", "y", "z"] + (["intensity"] if intensity is not None else [])
+    rec = np.empty(xyz.shape[0], dtype=[(n, "<f4") for n in names])
+    rec["x"], rec["y"], rec["z"] = xyz[:, 0], xyz[:, 1], xyz[:, 2]
+    if intensity is not None:
+        rec["intensity"] = np.asarray(intensity, dtype=np.float32).reshape(-1)
+    fields = [t["sensor_msgs/msg/PointField"](name=n, offset=4 * i, datatype=7, count=1) for i, n in enumerate(names)]
+    step = 4 * len(names)
+    return t["sensor_msgs/msg/PointCloud2"](
+        header=header_msg(stamp_ns, frame_id), height=1, width=int(xyz.shape[0]), fields=fields, is_bigendian=False,
+        point_step=step, row_step=step * int(xyz.shape[0]), data=rec.view(np.uint8).reshape(-1).copy(), is_dense=True)

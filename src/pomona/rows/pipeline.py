@@ -1,0 +1,115 @@
+"""The rolling-lidar navigation-line pipeline on a recording (seed 004 §2.3–§2.5), and its CSV output.
+
+``recording → streams (encoder, wheels, IMU, lever arm) → sweeps → motion track →
+frames (eqs. 12–14, 22) → navigation lines (eqs. 23–30)``. The same
+:class:`~pomona.rows.frames.FrameAssembler` and :class:`~pomona.rows.navline.NavLineEstimator`
+run live; this module only wires them to a file.
+"""
+
+from __future__ import annotations
+
+import csv
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from pomona.errors import InputError
+from pomona.rows.config import RowsConfig
+from pomona.rows.frames import AssembledFrame, FrameAssembler
+from pomona.rows.navline import FrameResult, NavLineEstimator
+from pomona.rows.odometry import MotionTrack, motion_track
+from pomona.rows.recording import RollingStreams, read_streams
+from pomona.rows.sweeps import find_sweeps
+
+CSV_HEADER = ("stamp_ns", "k", "b")
+
+
+@dataclass
+class RowsRun:
+    """A pipeline run over a recording: per-frame results and what was noted on the way."""
+
+    path: Path
+    results: list[FrameResult] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)
+    sweeps: int = 0
+
+
+def prepare(rec, cfg: RowsConfig) -> tuple[RollingStreams, FrameAssembler, MotionTrack | None]:
+    """Read the small streams of ``rec`` and build the motion track and the frame assembler."""
+    streams = read_streams(rec, cfg)
+    sweeps = find_sweeps(streams.enc_t, streams.enc_theta, min_span=np.radians(cfg.assembly.min_sweep_deg))
+    if not sweeps:
+        span = np.degrees(np.ptp(streams.enc_theta))
+        raise InputError(f"the servo never swept {cfg.assembly.min_sweep_deg:g}° (its angle spans {span:.1f}°): "
+                         "no 3D frame to assemble", path=rec.path, topic=cfg.servo_topic)
+    track = motion_track(streams.wheel_t, streams.wheel_speed, wheel_radius=cfg.motion.wheel_radius,
+                         track_width=cfg.motion.track_width, lever_arm=streams.lever_arm,
+                         imu_stamps_ns=streams.imu_t, imu_quats=streams.imu_q,
+                         imu_smoothing_s=cfg.motion.imu_smoothing_s)
+    return streams, FrameAssembler(sweeps, streams.enc_t, streams.enc_theta, track, cfg), track
+
+
+def iter_frames(rec, cfg: RowsConfig) -> Iterator[tuple[AssembledFrame, MotionTrack | None]]:
+    """Assembled (and deskewed) frames of an open recording, with the motion track."""
+    _, assembler, track = prepare(rec, cfg)
+    for scan in rec.scans(rec.resolve_topic(cfg.scan_topic)):
+        for frame in assembler.add_scan(scan):
+            yield frame, track
+
+
+def run_recording(path: str | Path, cfg: RowsConfig | None = None, *, keep_clouds: bool = False,
+                  on_frame: Callable[[FrameResult, AssembledFrame], None] | None = None,
+                  progress: Callable[[int, int], None] | None = None) -> RowsRun:
+    """Navigation lines of every complete roll sweep in the recording at ``path``."""
+    from pomona.io.reader import open_recording
+
+    cfg = cfg or RowsConfig()
+    run = RowsRun(Path(path))
+    with open_recording(path) as rec:
+        streams, assembler, track = prepare(rec, cfg)
+        run.notes += streams.notes
+        run.sweeps = len(assembler.sweeps)
+        est = NavLineEstimator(cfg, track, keep_clouds=keep_clouds)
+        for scan in rec.scans(rec.resolve_topic(cfg.scan_topic)):
+            for frame in assembler.add_scan(scan):
+                res = est.update(frame)
+                run.results.append(res)
+                if on_frame is not None:
+                    on_frame(res, frame)
+                if progress is not None:
+                    progress(len(run.results), run.sweeps)
+    if not run.results:
+        raise InputError(f"no complete roll sweep in the scans ({run.sweeps} sweeps in the encoder stream)", path=path)
+    return run
+
+
+def write_navlines(results: list[FrameResult], path: str | Path) -> int:
+    """Write ``stamp_ns,k,b`` rows (frames without a line are skipped); returns the rows written."""
+    n = 0
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(CSV_HEADER)
+        for r in results:
+            if r.line is not None:
+                w.writerow((r.stamp_ns, f"{r.line.k:.9g}", f"{r.line.b:.9g}"))
+                n += 1
+    return n
+
+
+def read_navlines(path: str | Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Read a ``stamp_ns,k,b`` CSV back: stamps (int64), k, b."""
+    with open(path, newline="") as fh:
+        r = csv.reader(fh)
+        header = next(r, None)
+        if header is None or tuple(h.strip() for h in header) != CSV_HEADER:
+            raise InputError(f"expected the header {','.join(CSV_HEADER)}, got {header}", path=path)
+        rows = []
+        for i, row in enumerate(r, start=2):
+            try:
+                rows.append((int(row[0]), float(row[1]), float(row[2])))
+            except (ValueError, IndexError):
+                raise InputError(f"line {i}: not stamp_ns,k,b: {row}", path=path) from None
+    a = np.array(rows, dtype=object).reshape(-1, 3)
+    return a[:, 0].astype(np.int64), a[:, 1].astype(float), a[:, 2].astype(float)

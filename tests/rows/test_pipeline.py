@@ -1,0 +1,164 @@
+"""The navigation-line pipeline end to end on a simulated rolling-lidar recording, and its bad-input paths."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from pomona.errors import InputError
+from pomona.io.reader import open_recording
+from pomona.rows.frames import AssembledFrame, FrameAssembler
+from pomona.rows.navline import NavLineEstimator
+from pomona.rows.pipeline import prepare, read_navlines, run_recording
+from pomona.rows.recording import read_streams
+from pomona.rows.report import evaluate_lines
+from pomona.rows.sweeps import find_sweeps
+
+pytestmark = pytest.mark.slow
+
+
+@pytest.fixture(scope="module")
+def frames(rows_bag, rows_cfg):
+    """The assembled frames of the shared recording and its motion track."""
+    with open_recording(rows_bag) as rec:
+        _, asm, track = prepare(rec, rows_cfg)
+        out = [f for scan in rec.scans("/scan") for f in asm.add_scan(scan)]
+    return out, track
+
+
+def test_two_sweeps_two_lines_close_to_the_truth(rows_bag, rows_cfg):
+    run = run_recording(rows_bag, rows_cfg)
+    assert [r.status for r in run.results] == ["both", "both"]
+    ev = evaluate_lines([r.stamp_ns for r in run.results], [r.line.k for r in run.results],
+                        [r.line.b for r in run.results], rows_bag)
+    # floors well inside the seed's 0.016–0.023 m and 0.146–0.272° (BENCHMARKS.md has the measured figures)
+    assert np.all(ev.distance_m < 0.03), ev.distance_m
+    assert np.all(ev.angle_deg < 0.4), ev.angle_deg
+    # frames are published at the ends of the sweeps: 8 s and 16 s after the start (± one encoder step and offset)
+    t0 = 1_700_000_000 * 10**9
+    np.testing.assert_allclose([(r.stamp_ns - t0) * 1e-9 for r in run.results], [8.0, 16.0], atol=0.05)
+
+
+def test_motion_compensation_and_calibration_matter(rows_bag, rows_cfg, frames):
+    """A frame's trunk points scatter more without deskew: the row line's inliers are fewer."""
+    fr, track = frames
+    full = NavLineEstimator(rows_cfg, track).update(fr[1])
+    cfg_raw = rows_cfg.model_copy(update={"motion": rows_cfg.motion.model_copy(update={"enabled": False})})
+    with open_recording(rows_bag) as rec:
+        _, asm, _ = prepare(rec, cfg_raw)
+        raw = [f for scan in rec.scans("/scan") for f in asm.add_scan(scan)]
+    assert not raw[1].deskewed and fr[1].deskewed
+    # without deskew the 4 m driven in the sweep smears each trunk along x: fewer points are vertical trunks
+    no = NavLineEstimator(cfg_raw, track).update(raw[1])
+    assert full.counts["left_inliers"] + full.counts["right_inliers"] > no.counts["left_inliers"] + no.counts["right_inliers"]
+
+
+def test_one_row_hidden_falls_back_to_the_other_row(frames, rows_cfg):
+    fr, track = frames
+    f = fr[0]
+    keep = f.points[:, 1] > -0.5  # the right row is gone (occluded, missing)
+    hidden = AssembledFrame(f.index, f.stamp_ns, f.points[keep], f.beam_ns[keep], f.intensity[keep], f.scans, 0, True)
+    res = NavLineEstimator(rows_cfg, track).update(hidden)
+    assert res.status == "left-only" and res.right is None
+    assert res.line.b == pytest.approx(res.left.b - 2.0 * np.hypot(1.0, res.left.k), abs=1e-9)  # half the 4 m spacing
+    assert abs(res.line.b) < 0.1
+
+
+def test_all_ground_frame_gives_no_line_and_keeps_the_prediction(frames, rows_cfg):
+    fr, track = frames
+    est = NavLineEstimator(rows_cfg, track)
+    first = est.update(fr[0])
+    f = fr[1]
+    low = f.points[:, 2] < -0.42  # only the ground
+    ground = AssembledFrame(f.index, f.stamp_ns, f.points[low], f.beam_ns[low], f.intensity[low], f.scans, 0, True)
+    res = est.update(ground)
+    assert res.status == "predicted" and res.line is None
+    assert est.last is first.line  # the next frame is still predicted from the last line found
+    again = est.predict(f.stamp_ns)  # eq. 23 from the last line found, moved by the 4 m driven since
+    assert (res.predicted.k, res.predicted.b) == (again.k, again.b)
+    assert abs(res.predicted.b - first.line.b) < 0.1 and (res.predicted.k, res.predicted.b) != (first.line.k, first.line.b)
+
+
+def test_encoder_gap_drops_beams_and_is_counted(rows_bag, rows_cfg):
+    with open_recording(rows_bag) as rec:
+        s = read_streams(rec, rows_cfg)
+        sweeps = find_sweeps(s.enc_t, s.enc_theta)
+        t = (s.enc_t - s.enc_t[0]) * 1e-9
+        gap = (t > 3.0) & (t < 3.5)  # half a second without encoder samples
+        asm = FrameAssembler(sweeps, s.enc_t[~gap], s.enc_theta[~gap], None, rows_cfg)
+        out = [f for scan in rec.scans("/scan") for f in asm.add_scan(scan)]
+    assert out[0].dropped_beams > 10 * 1081 and out[1].dropped_beams == 0
+    lost = (out[0].beam_ns - s.enc_t[0]) * 1e-9
+    assert not np.any((lost > 3.06) & (lost < 3.44))  # no beam was guessed inside the gap
+
+
+def test_encoder_starting_late_leaves_early_beams_out(rows_bag, rows_cfg):
+    with open_recording(rows_bag) as rec:
+        s = read_streams(rec, rows_cfg)
+        late = s.enc_t >= s.enc_t[0] + 2_000_000_000
+        sweeps = find_sweeps(s.enc_t[late], s.enc_theta[late])
+        asm = FrameAssembler(sweeps, s.enc_t[late], s.enc_theta[late], None, rows_cfg)
+        out = [f for scan in rec.scans("/scan") for f in asm.add_scan(scan)]
+    # the first (partial) sweep starts where the encoder does; nothing before it is assembled
+    assert out and out[0].beam_ns.min() >= s.enc_t[late][0] - 2_000_000
+
+
+def test_no_imu_is_a_documented_planar_fallback(rows_bag, rows_cfg):
+    cfg = rows_cfg.model_copy(update={"imu_topic": "/no_such_imu"})
+    run = run_recording(rows_bag, cfg)
+    assert any("planar" in n for n in run.notes)
+    ev = evaluate_lines([r.stamp_ns for r in run.results], [r.line.k for r in run.results],
+                        [r.line.b for r in run.results], rows_bag)
+    assert np.all(ev.distance_m < 0.05)
+
+
+def test_missing_servo_topic_names_it(rows_bag, rows_cfg):
+    cfg = rows_cfg.model_copy(update={"servo_topic": "/encoder"})
+    with pytest.raises(InputError, match="/encoder"):
+        run_recording(rows_bag, cfg)
+
+
+def test_a_servo_that_never_sweeps_is_an_error(rows_bag, rows_cfg):
+    cfg = rows_cfg.model_copy(update={"assembly": rows_cfg.assembly.model_copy(update={"min_sweep_deg": 90.0})})
+    with pytest.raises(InputError, match="never swept 90"):
+        run_recording(rows_bag, cfg)
+
+
+def test_cli_navline_evaluate_mcap_json(rows_bag, tmp_path):
+    from typer.testing import CliRunner
+
+    from pomona.cli.main import app
+    from tests.rows.conftest import true_extrinsics_overrides
+
+    sets = [a for o in true_extrinsics_overrides() for a in ("--set", o)]
+    out, mc, js, png = tmp_path / "nl.csv", tmp_path / "scene.mcap", tmp_path / "run.json", tmp_path / "f.png"
+    r = CliRunner().invoke(app, ["rows", "navline", str(rows_bag), "--out", str(out), "--mcap", str(mc), "--json",
+                                 str(js), "--figure", str(png), "-q", *sets])
+    assert r.exit_code == 0, r.output
+    assert "INITIALIZATION" not in r.output
+    assert out.read_text().splitlines()[0] == "stamp_ns,k,b"
+    st, k, b = read_navlines(out)
+    assert st.size == 2 and np.all(np.abs(b) < 0.05)
+    summary = json.loads(js.read_text())
+    assert summary["frames"] == 2 and summary["errors"]["frames"] == 2
+    assert summary["errors"]["mean_distance_error_m"] < 0.03
+    assert png.stat().st_size > 10_000
+    with open_recording(mc) as rec:
+        assert {"/rows/cloud", "/rows/trunks", "/rows/lines", "/rows/navline", "/rows/ground"} <= set(rec.topic_names)
+        clouds = list(rec.clouds("/rows/trunks"))
+        assert len(clouds) == 2 and all(c.xyz.shape[0] > 100 for c in clouds)
+    r2 = CliRunner().invoke(app, ["rows", "evaluate", str(out), "--truth", str(rows_bag), "--json"])
+    assert r2.exit_code == 0, r2.output
+    assert json.loads(r2.output)["frames"] == 2
+    # an existing output is refused, not overwritten
+    r3 = CliRunner().invoke(app, ["rows", "navline", str(rows_bag), "--out", str(out), "-q"])
+    assert r3.exit_code == 2 and "exists" in r3.output
+
+
+def test_navline_csv_with_a_bad_header_is_refused(tmp_path):
+    p = tmp_path / "x.csv"
+    p.write_text("t,k,b\n1,0,0\n")
+    with pytest.raises(InputError, match="stamp_ns,k,b"):
+        read_navlines(p)
