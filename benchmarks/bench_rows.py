@@ -54,7 +54,7 @@ def calibrated(cache: Path, seed: int) -> list[str]:
     from pomona.rows.calibrate_run import calibrate_recording
 
     res = calibrate_recording(recording(cache, "rows-room", [], seed))
-    e = res.extrinsics
+    e = res.result.extrinsics
     rpy = [float(np.degrees(v)) for v in e.rpy]
     return [f"assembly.extrinsic_rpy_deg=[{rpy[0]:.6f},{rpy[1]:.6f},{rpy[2]:.6f}]",
             f"assembly.extrinsic_xyz=[{e.xyz[0]:.6f},{e.xyz[1]:.6f},{e.xyz[2]:.6f}]"]
@@ -139,14 +139,17 @@ def main() -> None:
     if "table3" in args.study:
         rows = []
         for name, sim_ov in TABLE3.items():
-            rows.append((name, [evaluate(recording(args.cache, "rows-centre", sim_ov, s), ext[s] + args.overrides)
+            sweep = [f"assembly.min_sweep_deg={0.8 * float(sim_ov[0].split('=')[1]):g}"]  # whole sweeps only
+            rows.append((name, [evaluate(recording(args.cache, "rows-centre", sim_ov, s), ext[s] + sweep + args.overrides)
                                 for s in args.seeds]))
         print("\n**Table 3: vertical FoV / vertical resolution (centre line, 0.5 m/s)**\n")
         table(rows)
     if "ablation" in args.study:
         rows = []
         for name, ov in (("full pipeline", []), ("no motion compensation", ["motion.enabled=false"]),
-                         ("no PCA filter (RANSAC on all row points)", ["vertical.enabled=false"]),
+                         ("no PCA filter (trunk band kept)", ["vertical.enabled=false"]),
+                         ("no PCA filter, no trunk band (seed Fig. 19a)", ["vertical.enabled=false", "split.z_max=null"]),
+                         ("PCA filter, no trunk band (the seed's pipeline)", ["split.z_max=null"]),
                          ("no calibration (zero extrinsics)", None)):
             res = []
             for s in args.seeds:

@@ -49,28 +49,25 @@ def main() -> None:
         simulate(load_scenario("rows-centre"), args.seed, path, duration=17.5, threads=1)
     cfg = load_config(RowsConfig, None, args.overrides)
     with open_recording(path) as rec:
-        streams, asm0, track = prepare(rec, cfg)
+        streams, _ = prepare(rec, cfg)
         scans = list(rec.scans("/scan"))
-    sw = asm0.sweeps[1]
-    sweep_scans = [s for s in scans if s.stamp_ns < sw.end_ns and s.beam_stamps_ns()[-1] >= sw.start_ns]
     times: dict[str, list[float]] = {}
     pw_times: list[float] = []
-    frame = None
     for _ in range(args.repeat):
-        asm = FrameAssembler(asm0.sweeps[1:2], streams.enc_t, streams.enc_theta, track, cfg)
-        out = []
-        for s in sweep_scans + [scans[-1]]:
-            out += asm.add_scan(s)
-        frame = out[0]
-        est = NavLineEstimator(cfg, track)
-        est.last, est.last_ns = None, None
-        res = est.update(frame)
+        asm = FrameAssembler(cfg, lever_arm=streams.lever_arm)
+        asm.add_wheels(streams.wheel_t, streams.wheel_speed)
+        asm.add_imu(streams.imu_t, streams.imu_q)
+        asm.add_encoder(streams.enc_t, streams.enc_theta)
+        frames = [f for s in scans for f in asm.add_scan(s)]
+        frame = frames[1]  # the second sweep, 8–16 s: a whole one
+        res = NavLineEstimator(cfg).update(frame)
         for k, v in res.timings.items():
             times.setdefault(k, []).append(v)
         gr = GroundRemover(cfg.ground)  # Patchwork++ alone on the same (whole) cloud
         t0 = time.perf_counter()
         gr.ground_mask(frame.points, frame.intensity)
         pw_times.append(time.perf_counter() - t0)
+    sweep_scans = [s for s in scans if frame.beam_ns[0] - 40_000_000 <= s.stamp_ns < frame.stamp_ns]
     med = {k: 1000 * float(np.median(v)) for k, v in times.items()}
     pw = 1000 * float(np.median(pw_times))
     ours = sum(v for k, v in med.items() if k not in ("ground", "total"))

@@ -218,6 +218,12 @@ def _text(summary: dict, bag: Path, picture: Path) -> str:
         lines.append(f"  follow   {f['scenario']}: closed loop, correct tracking {'n/a' if ctr is None else f'{ctr:.2f}'}, "
                      f"{f['collisions']} collisions, {f['emergency_stops']} emergency stops → {f['json']}; "
                      f"trajectory → {f['picture']}")
+    r = summary.get("rows")
+    if r:
+        dist, ang = r["mean_distance_error_m"], r["mean_angle_error_deg"]
+        err = "n/a" if dist is None else f"{dist * 1000:.1f} mm, {ang:.3f}°"
+        lines.append(f"  rows     {r['scenario']}: rolling lidar calibrated in {r['calibration_iterations']} iterations, "
+                     f"{r['lines']} navigation lines (mean error {err}) → {r['csv']}; figure → {r['picture']}")
     lines.append(f"  picture  {picture}")
     return "\n".join(lines)
 
@@ -282,6 +288,35 @@ def _following(out_dir: Path, seed: int, duration: float = 12.0) -> dict:
             "json": str(out_dir / "follow.json"), "picture": str(picture)}
 
 
+ROWS_SCENARIO = "rows-centre"
+
+
+def _rows(out_dir: Path, seed: int, duration: float = 17.5) -> dict:
+    """Seed 004: calibrate the rolling lidar on one revolution in a room, then fit the navigation line of two roll
+    sweeps along a row (0.5 m/s) and draw the last frame with its errors against the truth."""
+    from pomona.config import load_config
+    from pomona.rows.calibrate_run import calibrate_recording
+    from pomona.rows.config import RowsConfig
+    from pomona.rows.report import run_navline
+    from pomona.sim.recorder import simulate
+    from pomona.sim.scenario import load_scenario
+
+    room = out_dir / "rows-room.mcap"
+    simulate(load_scenario("rows-room"), seed, room, overwrite=True)
+    cal = calibrate_recording(room)
+    (out_dir / "extrinsics.yaml").write_text(cal.yaml_text())
+    bag = out_dir / f"{ROWS_SCENARIO}.mcap"
+    simulate(load_scenario(ROWS_SCENARIO), seed, bag, duration=duration, overwrite=True)
+    cfg = load_config(RowsConfig, out_dir / "extrinsics.yaml")
+    summary = run_navline(bag, cfg, out=out_dir / "navlines.csv", figure=out_dir / "navline.png")
+    ev = summary.evaluation.summary() if summary.evaluation is not None else {}
+    return {"scenario": ROWS_SCENARIO, "frames": len(summary.run.results), "lines": summary.rows_written,
+            "calibration_iterations": cal.result.iterations,
+            "calibration_error": {k: round(v, 4) for k, v in (cal.errors() or {}).items()},
+            "mean_distance_error_m": ev.get("all_mean_distance_error_m"), "mean_angle_error_deg": ev.get("all_mean_angle_error_deg"),
+            "csv": str(out_dir / "navlines.csv"), "picture": str(out_dir / "navline.png")}
+
+
 def run_demo(out_dir: str | Path, *, seed: int = 0, duration: float = 8.0,
              progress: Callable[[int, int], None] | None = None) -> DemoResult:
     """Run the demo into ``out_dir`` (created if missing) and return what it wrote."""
@@ -306,6 +341,7 @@ def run_demo(out_dir: str | Path, *, seed: int = 0, duration: float = 8.0,
     summary["tracking"] = _track(bag, out_dir)
     summary["trunks"] = _trunks(out_dir, seed)
     summary["following"] = _following(out_dir, seed)
+    summary["rows"] = _rows(out_dir, seed)
     summary_json = out_dir / "summary.json"
     summary_json.write_text(json.dumps(summary, indent=2) + "\n")
     text = _text(summary, bag, picture)

@@ -9,23 +9,34 @@ import pytest
 
 from pomona.errors import InputError
 from pomona.io.reader import open_recording
-from pomona.rows.frames import AssembledFrame, FrameAssembler
+from dataclasses import replace
+
+from pomona.rows.frames import FrameAssembler
 from pomona.rows.navline import NavLineEstimator
-from pomona.rows.pipeline import prepare, read_navlines, run_recording
+from pomona.rows.pipeline import read_navlines, run_recording
 from pomona.rows.recording import read_streams
 from pomona.rows.report import evaluate_lines
-from pomona.rows.sweeps import find_sweeps
 
 pytestmark = pytest.mark.slow
 
 
+def assemble(rec, cfg, *, encoder=None):
+    """All frames of an open recording through a fresh FrameAssembler (``encoder``: replace the encoder stream)."""
+    s = read_streams(rec, cfg)
+    asm = FrameAssembler(cfg, lever_arm=s.lever_arm)
+    asm.add_wheels(s.wheel_t, s.wheel_speed)
+    if s.imu_t is not None:
+        asm.add_imu(s.imu_t, s.imu_q)
+    asm.add_encoder(*(encoder if encoder is not None else (s.enc_t, s.enc_theta)))
+    return [f for scan in rec.scans("/scan") for f in asm.add_scan(scan)] + asm.finish(), s
+
+
 @pytest.fixture(scope="module")
 def frames(rows_bag, rows_cfg):
-    """The assembled frames of the shared recording and its motion track."""
+    """The assembled frames of the shared recording."""
     with open_recording(rows_bag) as rec:
-        _, asm, track = prepare(rec, rows_cfg)
-        out = [f for scan in rec.scans("/scan") for f in asm.add_scan(scan)]
-    return out, track
+        out, _ = assemble(rec, rows_cfg)
+    return out, None
 
 
 def test_two_sweeps_two_lines_close_to_the_truth(rows_bag, rows_cfg):
@@ -43,40 +54,39 @@ def test_two_sweeps_two_lines_close_to_the_truth(rows_bag, rows_cfg):
 
 def test_motion_compensation_and_calibration_matter(rows_bag, rows_cfg, frames):
     """A frame's trunk points scatter more without deskew: the row line's inliers are fewer."""
-    fr, track = frames
-    full = NavLineEstimator(rows_cfg, track).update(fr[1])
+    fr, _ = frames
+    full = NavLineEstimator(rows_cfg).update(fr[1])
     cfg_raw = rows_cfg.model_copy(update={"motion": rows_cfg.motion.model_copy(update={"enabled": False})})
     with open_recording(rows_bag) as rec:
-        _, asm, _ = prepare(rec, cfg_raw)
-        raw = [f for scan in rec.scans("/scan") for f in asm.add_scan(scan)]
-    assert not raw[1].deskewed and fr[1].deskewed
+        raw, _ = assemble(rec, cfg_raw)
+    assert not raw[1].deskewed and fr[1].deskewed and raw[1].track is None
     # without deskew the 4 m driven in the sweep smears each trunk along x: fewer points are vertical trunks
-    no = NavLineEstimator(cfg_raw, track).update(raw[1])
+    no = NavLineEstimator(cfg_raw).update(raw[1])
     assert full.counts["left_inliers"] + full.counts["right_inliers"] > no.counts["left_inliers"] + no.counts["right_inliers"]
 
 
 def test_one_row_hidden_falls_back_to_the_other_row(frames, rows_cfg):
-    fr, track = frames
+    fr, _ = frames
     f = fr[0]
     keep = f.points[:, 1] > -0.5  # the right row is gone (occluded, missing)
-    hidden = AssembledFrame(f.index, f.stamp_ns, f.points[keep], f.beam_ns[keep], f.intensity[keep], f.scans, 0, True)
-    res = NavLineEstimator(rows_cfg, track).update(hidden)
+    hidden = replace(f, points=f.points[keep], beam_ns=f.beam_ns[keep], intensity=f.intensity[keep])
+    res = NavLineEstimator(rows_cfg).update(hidden)
     assert res.status == "left-only" and res.right is None
     assert res.line.b == pytest.approx(res.left.b - 2.0 * np.hypot(1.0, res.left.k), abs=1e-9)  # half the 4 m spacing
     assert abs(res.line.b) < 0.1
 
 
 def test_all_ground_frame_gives_no_line_and_keeps_the_prediction(frames, rows_cfg):
-    fr, track = frames
-    est = NavLineEstimator(rows_cfg, track)
+    fr, _ = frames
+    est = NavLineEstimator(rows_cfg)
     first = est.update(fr[0])
     f = fr[1]
     low = f.points[:, 2] < -0.42  # only the ground
-    ground = AssembledFrame(f.index, f.stamp_ns, f.points[low], f.beam_ns[low], f.intensity[low], f.scans, 0, True)
+    ground = replace(f, points=f.points[low], beam_ns=f.beam_ns[low], intensity=f.intensity[low])
     res = est.update(ground)
     assert res.status == "predicted" and res.line is None
     assert est.last is first.line  # the next frame is still predicted from the last line found
-    again = est.predict(f.stamp_ns)  # eq. 23 from the last line found, moved by the 4 m driven since
+    again = est.predict(f.stamp_ns, f.track)  # eq. 23 from the last line found, moved by the 4 m driven since
     assert (res.predicted.k, res.predicted.b) == (again.k, again.b)
     assert abs(res.predicted.b - first.line.b) < 0.1 and (res.predicted.k, res.predicted.b) != (first.line.k, first.line.b)
 
@@ -84,12 +94,10 @@ def test_all_ground_frame_gives_no_line_and_keeps_the_prediction(frames, rows_cf
 def test_encoder_gap_drops_beams_and_is_counted(rows_bag, rows_cfg):
     with open_recording(rows_bag) as rec:
         s = read_streams(rec, rows_cfg)
-        sweeps = find_sweeps(s.enc_t, s.enc_theta)
         t = (s.enc_t - s.enc_t[0]) * 1e-9
         gap = (t > 3.0) & (t < 3.5)  # half a second without encoder samples
-        asm = FrameAssembler(sweeps, s.enc_t[~gap], s.enc_theta[~gap], None, rows_cfg)
-        out = [f for scan in rec.scans("/scan") for f in asm.add_scan(scan)]
-    assert out[0].dropped_beams > 10 * 1081 and out[1].dropped_beams == 0
+        out, _ = assemble(rec, rows_cfg, encoder=(s.enc_t[~gap], s.enc_theta[~gap]))
+    assert len(out) == 2 and out[0].dropped_beams > 10 * 1081 and out[1].dropped_beams == 0
     lost = (out[0].beam_ns - s.enc_t[0]) * 1e-9
     assert not np.any((lost > 3.06) & (lost < 3.44))  # no beam was guessed inside the gap
 
@@ -98,11 +106,32 @@ def test_encoder_starting_late_leaves_early_beams_out(rows_bag, rows_cfg):
     with open_recording(rows_bag) as rec:
         s = read_streams(rec, rows_cfg)
         late = s.enc_t >= s.enc_t[0] + 2_000_000_000
-        sweeps = find_sweeps(s.enc_t[late], s.enc_theta[late])
-        asm = FrameAssembler(sweeps, s.enc_t[late], s.enc_theta[late], None, rows_cfg)
-        out = [f for scan in rec.scans("/scan") for f in asm.add_scan(scan)]
-    # the first (partial) sweep starts where the encoder does; nothing before it is assembled
-    assert out and out[0].beam_ns.min() >= s.enc_t[late][0] - 2_000_000
+        out, _ = assemble(rec, rows_cfg, encoder=(s.enc_t[late], s.enc_theta[late]))
+    # the first stretch (2–8 s, 45°) is less than a sweep: dropped; the next one is whole
+    assert len(out) == 1 and out[0].beam_ns.min() >= s.enc_t[0] + 7_900_000_000
+
+
+def test_streams_in_any_interleaving_give_the_same_frames(rows_bag, rows_cfg, frames):
+    """Live order — encoder, wheels, IMU and scans interleaved by time — equals the offline order."""
+    with open_recording(rows_bag) as rec:
+        s = read_streams(rec, rows_cfg)
+        scans = list(rec.scans("/scan"))
+    asm = FrameAssembler(rows_cfg, lever_arm=s.lever_arm)
+    live = []
+    for scan in scans:
+        end = scan.stamp_ns + 30_000_000
+        for series, add, vals in ((s.enc_t, asm.add_encoder, s.enc_theta), (s.wheel_t, asm.add_wheels, s.wheel_speed),
+                                  (s.imu_t, asm.add_imu, s.imu_q)):
+            m = (series > end - 33_333_334) & (series <= end)
+            if m.any():
+                add(series[m], vals[m])
+        live += asm.add_scan(scan)
+    live += asm.finish()
+    offline = frames[0]
+    assert len(live) == len(offline) == 2
+    for a, b in zip(live, offline):
+        assert a.stamp_ns == b.stamp_ns and a.points.shape == b.points.shape
+        np.testing.assert_allclose(a.points, b.points, atol=1e-6)
 
 
 def test_no_imu_is_a_documented_planar_fallback(rows_bag, rows_cfg):
@@ -120,10 +149,14 @@ def test_missing_servo_topic_names_it(rows_bag, rows_cfg):
         run_recording(rows_bag, cfg)
 
 
-def test_a_servo_that_never_sweeps_is_an_error(rows_bag, rows_cfg):
-    cfg = rows_cfg.model_copy(update={"assembly": rows_cfg.assembly.model_copy(update={"min_sweep_deg": 90.0})})
-    with pytest.raises(InputError, match="never swept 90"):
-        run_recording(rows_bag, cfg)
+def test_a_servo_that_never_sweeps_is_an_error(tmp_path, rows_cfg):
+    from pomona.sim.recorder import simulate
+    from pomona.sim.scenario import load_scenario
+
+    bag = tmp_path / "stuck.mcap"
+    simulate(load_scenario("rows-centre", ["rolling.omega_deg_s=0.5"]), 1, bag, duration=2.0, threads=1)  # 1° in 2 s
+    with pytest.raises(InputError, match="never swept"):
+        run_recording(bag, rows_cfg)
 
 
 def test_cli_navline_evaluate_mcap_json(rows_bag, tmp_path):

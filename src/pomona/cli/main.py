@@ -54,16 +54,23 @@ def sim(
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress bar.")] = False,
     threads: Annotated[Optional[int], typer.Option("--threads", min=1, help="Ray-casting threads (default: up to 2 cores); output is the same.")] = None,
     truth_csv: Annotated[Optional[Path], typer.Option("--truth-csv", help="Also write the true trunks as CSV: row,tree,x,y (m, map frame).")] = None,
+    navline_csv: Annotated[Optional[Path], typer.Option("--navline-csv", help="Rolling lidar only: also write the true navigation line at the end of each roll sweep as stamp_ns,k,b (y = k·x + b in laser_mount, as `pomona rows navline`).")] = None,
 ) -> None:
     """Simulate a scenario in MuJoCo and write a ROS 2 MCAP bag with /scan, /odom, /imu, /tf and ground truth."""
     from pomona.sim.recorder import simulate
     from pomona.sim.scenario import load_scenario
 
     scn = load_scenario(scenario, overrides or [])
-    if truth_csv is not None and truth_csv.exists() and not overwrite:
-        from pomona.errors import InputError
+    for extra in (truth_csv, navline_csv):
+        if extra is not None and extra.exists() and not overwrite:
+            from pomona.errors import InputError
 
-        raise InputError("output exists already (pass --overwrite to replace it)", path=truth_csv)
+            raise InputError("output exists already (pass --overwrite to replace it)", path=extra)
+    if navline_csv is not None and scn.rolling is None:
+        from pomona.errors import ConfigError
+
+        raise ConfigError(f"--navline-csv needs a rolling lidar; scenario {scn.name!r} has no 'rolling:' section "
+                          "(try rows-centre)")
     summary = _run_with_progress(lambda progress: simulate(scn, seed, out, duration=duration, overwrite=overwrite,
                                                            progress=progress, threads=threads), f"simulating {scn.name}", quiet)
     _print_sim_summary(summary)
@@ -72,6 +79,11 @@ def sim(
 
         n = write_truth_csv(read_truth_trunks(summary.path), truth_csv)
         typer.echo(f"wrote {truth_csv}: {n} trunks (row,tree,x,y)")
+    if navline_csv is not None:
+        from pomona.sim.rowtruth import write_true_navlines
+
+        n = write_true_navlines(summary.path, scn, summary.duration, navline_csv)
+        typer.echo(f"wrote {navline_csv}: {n} true navigation lines (stamp_ns,k,b at the roll sweeps' ends)")
 
 
 def _run_with_progress(job, label: str, quiet: bool):

@@ -89,16 +89,20 @@ def roll_beams(ranges: np.ndarray, directions: np.ndarray, theta: np.ndarray,
                extrinsics: Extrinsics = Extrinsics()) -> np.ndarray:
     """Eqs. 12–13 from per-beam unit directions (:func:`beam_directions`): ``R_x(θ)·(r·u + t_c)`` ``(N, 3)``.
 
-    ``directions`` is ``(N, 3)`` or a tuple of its three columns (contiguous, faster).
+    ``directions`` is ``(N, 3)`` or a tuple of its three columns (contiguous, faster);
+    float32 directions give float32 points (the assembler's choice: a float32 keeps
+    1.5 µm at 25 m, and the pass is three times faster), float64 give float64.
     """
-    r = np.asarray(ranges, dtype=np.float64)
     ux, uy, uz = (directions[:, 0], directions[:, 1], directions[:, 2]) if isinstance(directions, np.ndarray) \
         else directions
-    tx, ty, tz = extrinsics.translation
+    dtype = np.result_type(ux.dtype, np.float32)  # float32 in, float32 out (µm at 25 m, 3× faster); else float64
+    r = np.asarray(ranges, dtype=dtype)
+    tx, ty, tz = extrinsics.translation.astype(dtype)
     qy = r * uy + ty
     qz = r * uz + tz
-    c, s = np.cos(theta), np.sin(theta)
-    out = np.empty((r.size, 3))
+    th = np.asarray(theta, dtype=dtype)
+    c, s = np.cos(th), np.sin(th)
+    out = np.empty((r.size, 3), dtype=dtype)
     out[:, 0] = r * ux + tx
     out[:, 1] = c * qy - s * qz
     out[:, 2] = s * qy + c * qz

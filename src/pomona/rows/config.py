@@ -17,7 +17,8 @@ class AssemblyConfig(ConfigModel):
     extrinsic_xyz: tuple[float, float, float] = Field((0.0, 0.0, 0.0), description="t_c (m), from `pomona rows calibrate`")
     encoder_offset_s: float = Field(0.0, description="known latency of the encoder stamps behind the lidar's clock (s)")
     max_encoder_gap_s: float = Field(0.05, gt=0, description="eq. 14 only between encoder samples closer than this (s)")
-    min_sweep_deg: float = Field(50.0, gt=0, le=360, description="a roll sweep must span this much to be a frame (φ = 60°)")
+    min_sweep_deg: float | None = Field(None, gt=0, le=360, description="a roll sweep must span this much to be a frame "
+                                        "(deg); None: 80 % of the angle range the encoder covers in the recording")
     max_range: float = Field(25.0, gt=0, description="drop returns beyond (m): the Lakibeam1's ρ")
     min_range: float = Field(0.1, ge=0, description="drop returns nearer than this (m)")
 

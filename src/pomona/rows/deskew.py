@@ -21,7 +21,9 @@ from pomona.rows.odometry import MotionTrack
 
 def deskew(points: np.ndarray, t_ns: np.ndarray, t_ref_ns: int, track: MotionTrack, *, block: int = 64) -> np.ndarray:
     """Eq. 22: points ``(N, 3)`` with beam stamps ``t_ns`` (int64, time-ordered) → ``O3d`` at ``t_ref_ns``."""
-    p = np.asarray(points, dtype=np.float64)
+    p = np.asarray(points)
+    if p.dtype not in (np.float32, np.float64):
+        p = p.astype(np.float64)
     t = np.asarray(t_ns, dtype=np.int64)
     n = p.shape[0]
     if n == 0:
@@ -33,8 +35,8 @@ def deskew(points: np.ndarray, t_ns: np.ndarray, t_ref_ns: int, track: MotionTra
     rot, trans = track.pose_at(np.concatenate((knots, [t_ref_ns])))
     r_ref, t_ref = rot[-1], trans[-1]
     # per knot: p_ref = (R_ref^T R_k) p + R_ref^T (T_k − T_ref)
-    rk = np.matmul(r_ref.T, rot[:-1])
-    tk = (trans[:-1] - t_ref) @ r_ref
+    rk = np.matmul(r_ref.T, rot[:-1]).astype(p.dtype)  # relative motions in float64, applied in the points' type
+    tk = ((trans[:-1] - t_ref) @ r_ref).astype(p.dtype)
     out = np.empty_like(p)
     nb = n // block
     full = nb * block

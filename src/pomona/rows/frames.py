@@ -1,15 +1,21 @@
-"""Assembled 3D frames of the rolling lidar: scans grouped by roll sweep, eqs. 12–14, then eq. 22.
+"""Assembled 3D frames of the rolling lidar: beams cut by roll sweep, eqs. 12–14, then eq. 22 (seed 004 §2.3–§2.4).
 
-:class:`FrameAssembler` holds the explicit state of the assembly — the sweeps still
-to fill and the beams gathered for the current one — and takes scans one by one
-(:meth:`FrameAssembler.add_scan`), returning each frame as soon as a scan beyond its
-sweep arrives. The same object serves a recording (:func:`assembled_frames`) and a
-live stream.
+:class:`FrameAssembler` is the one object with state in the assembly, fed in any
+interleaving a live robot or a recording gives: encoder samples
+(:meth:`~FrameAssembler.add_encoder`), wheel speeds (:meth:`~FrameAssembler.add_wheels`),
+IMU orientations (:meth:`~FrameAssembler.add_imu`) and scans
+(:meth:`~FrameAssembler.add_scan`). Scans' valid beams wait in a buffer; when the
+:class:`~pomona.rows.sweeps.SweepDetector` confirms a sweep's end and a scan past that
+end has arrived, the sweep's beams are cut from the buffer and assembled in one
+vectorised pass: the servo angle of every beam (eq. 14), its 3D point (eqs. 12–13),
+the motion of O3d over the sweep from the buffered wheel speeds and IMU (eqs. 15–21,
+:func:`~pomona.rows.odometry.motion_track`) and every point moved into O3d at the
+sweep's end (eq. 22). Each frame carries that motion track, so the next stage can
+predict across frames (eq. 23). Buffers keep only what the next frame can need.
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterator
 import time
 from dataclasses import dataclass, field
 
@@ -19,15 +25,21 @@ from pomona.errors import InputError
 from pomona.rows.assemble import Extrinsics, beam_directions, roll_beams
 from pomona.rows.config import RowsConfig
 from pomona.rows.deskew import deskew
-from pomona.rows.odometry import MotionTrack
-from pomona.rows.sweeps import Sweep
+from pomona.rows.odometry import MotionTrack, motion_track
+from pomona.rows.sweeps import Sweep, SweepDetector
 from pomona.rows.timesync import servo_angle_at
 from pomona.types import LaserScan
+
+_MARGIN_NS = 1_000_000_000  # motion samples kept before the previous frame's end: eq. 23 predicts from there
 
 
 @dataclass(frozen=True)
 class AssembledFrame:
-    """One sweep's cloud in ``O3d`` at ``stamp_ns`` (the sweep's end): points ``(N, 3)`` and per-point beam times."""
+    """One sweep's cloud in ``O3d`` at ``stamp_ns`` (the sweep's end): points ``(N, 3)`` float32, their beam times.
+
+    ``track`` is the motion of O3d from before the previous frame's end to this one's
+    (None when motion compensation is off or there are no wheel speeds).
+    """
 
     index: int
     stamp_ns: int
@@ -38,121 +50,224 @@ class AssembledFrame:
     dropped_beams: int
     deskewed: bool
     timings: dict = field(default_factory=dict)
+    track: MotionTrack | None = None
+
+
+class _Series:
+    """An append-only time series (stamps int64, values float64 rows) that can forget its old part."""
+
+    def __init__(self, width: int) -> None:
+        self.t = np.zeros(0, np.int64)
+        self.v = np.zeros((0, width))
+        self._pend_t: list[np.ndarray] = []
+        self._pend_v: list[np.ndarray] = []
+
+    def add(self, t, v) -> None:
+        t = np.atleast_1d(np.asarray(t, np.int64))
+        v = np.asarray(v, np.float64).reshape(t.size, -1)
+        self._pend_t.append(t)
+        self._pend_v.append(v)
+
+    def arrays(self) -> tuple[np.ndarray, np.ndarray]:
+        if self._pend_t:
+            t = np.concatenate([self.t, *self._pend_t])
+            v = np.vstack([self.v, *self._pend_v])
+            order = np.argsort(t, kind="stable")
+            t, v = t[order], v[order]
+            keep = np.concatenate(([True], np.diff(t) > 0)) if t.size else np.zeros(0, bool)
+            self.t, self.v = t[keep], v[keep]
+            self._pend_t, self._pend_v = [], []
+        return self.t, self.v
+
+    def forget_before(self, t_ns: int) -> None:
+        t, v = self.arrays()
+        k = max(0, int(np.searchsorted(t, t_ns)) - 1)  # keep one sample before, for brackets
+        self.t, self.v = t[k:], v[k:]
 
 
 class FrameAssembler:
-    """Scans in, assembled frames out (seed 004 §2.3–§2.4). State: pending sweeps and the current sweep's beams."""
+    """Encoder, wheels, IMU and scans in; assembled, motion-compensated frames out (seed 004 §2.3–§2.4).
 
-    def __init__(self, sweeps: list[Sweep], enc_t: np.ndarray, enc_theta: np.ndarray, track: MotionTrack | None,
-                 cfg: RowsConfig) -> None:
+    State: the sweep detector, the not yet assembled beams, and the recent encoder,
+    wheel and IMU samples.
+    """
+
+    def __init__(self, cfg: RowsConfig, *, lever_arm: np.ndarray | None = None) -> None:
         self.cfg = cfg
         a = cfg.assembly
         self.extrinsics = Extrinsics.from_degrees(a.extrinsic_rpy_deg, a.extrinsic_xyz)
         self.offset_ns = int(round(a.encoder_offset_s * 1e9))
         self.max_gap_ns = int(round(a.max_encoder_gap_s * 1e9))
-        # sweep bounds are on the encoder clock; move them to the lidar's
-        self.sweeps = [Sweep(s.start_ns - self.offset_ns, s.end_ns - self.offset_ns, s.theta_start, s.theta_end)
-                       for s in sweeps]
-        self.enc_t, self.enc_theta = enc_t, enc_theta
-        self.track = track if cfg.motion.enabled else None
-        self._k = 0
-        self._parts: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
-        self._scans = 0
-        self._dropped = 0
-        self._index = 0
-        self._assembly_s = 0.0
+        self.lever_arm = np.zeros(3) if lever_arm is None else np.asarray(lever_arm, float)
+        min_span = np.radians(a.min_sweep_deg if a.min_sweep_deg is not None else 50.0)
+        self.detector = SweepDetector(min_span=min_span)
+        self.sweeps: list[Sweep] = []  # confirmed, not yet assembled (lidar clock)
+        self.sweeps_seen = 0
+        self._enc = _Series(1)
+        self._wheels = _Series(4)
+        self._imu = _Series(4)
+        self._use_imu = cfg.motion.use_imu
+        self._parts: list[tuple] = []  # per scan: ranges, beam index, stamps, intensity, geometry id
         self._dirs: dict[tuple, tuple[int, np.ndarray]] = {}
         self._offsets: dict[tuple, np.ndarray] = {}
+        self._buffer_s = 0.0
+        self._index = 0
+        self._prev_end: int | None = None
+        self.notes: list[str] = []
+
+    # ------------------------------------------------------------------ inputs
+    def add_encoder(self, t_ns, theta) -> None:
+        """Servo encoder samples (encoder clock, rad)."""
+        t = np.atleast_1d(np.asarray(t_ns, np.int64))
+        th = np.atleast_1d(np.asarray(theta, np.float64))
+        self._enc.add(t, th)
+        for sw in self.detector.update(t, th):
+            self._confirm(sw)
+
+    def add_wheels(self, t_ns, speeds) -> None:
+        """Wheel speeds ``(N, 4)`` rad/s in the order front_left, rear_left, front_right, rear_right."""
+        self._wheels.add(t_ns, speeds)
+
+    def add_imu(self, t_ns, quats) -> None:
+        """IMU orientations ``(N, 4)`` (x, y, z, w)."""
+        if self._use_imu:
+            self._imu.add(t_ns, quats)
+
+    def _confirm(self, sw: Sweep) -> None:
+        self.sweeps.append(Sweep(sw.start_ns - self.offset_ns, sw.end_ns - self.offset_ns, sw.theta_start, sw.theta_end))
+        self.sweeps_seen += 1
 
     def add_scan(self, scan: LaserScan) -> list[AssembledFrame]:
-        """Add one scan; return the frames it completes (usually none, sometimes one)."""
-        out: list[AssembledFrame] = []
-        if self._k >= len(self.sweeps):
-            return out
+        """Buffer one scan's valid beams; return the frames now complete (usually none, sometimes one)."""
         t_start = time.perf_counter()
         key_t = (scan.n_beams, float(scan.time_increment))
         offs = self._offsets.get(key_t)
         if offs is None:  # beam i at stamp + i·time_increment, as LaserScan.beam_stamps_ns
             offs = self._offsets[key_t] = np.round(np.arange(scan.n_beams) * scan.time_increment * 1e9).astype(np.int64)
         t = scan.stamp_ns + offs
-        while self._k < len(self.sweeps) and t[0] >= self.sweeps[self._k].end_ns:
-            out += self._emit()
-        if self._k >= len(self.sweeps):
-            return out
-        sw = self.sweeps[self._k]
+        out = self._emit_ready(int(t[0]))
         r = scan.ranges
         a = self.cfg.assembly
         lo, hi = np.float32(max(scan.range_min, a.min_range)), np.float32(min(scan.range_max, a.max_range))
         with np.errstate(invalid="ignore"):
-            ok = (r > lo) & (r < hi)  # NaN and inf compare false
-        ok &= (t >= sw.start_ns) & (t < sw.end_ns)
-        idx = np.flatnonzero(ok)
+            idx = np.flatnonzero((r > lo) & (r < hi))  # NaN and inf compare false
         if idx.size:  # the maths waits for the sweep's end: one vectorised pass over all its beams
-            inten = scan.intensities[idx] if scan.intensities is not None else np.zeros(idx.size, np.float32)
             key = (scan.n_beams, float(scan.angle_min), float(scan.angle_increment))
             if key not in self._dirs:  # eq. 12's beam directions, once per scan geometry
                 self._dirs[key] = (len(self._dirs), beam_directions(scan.angles(), self.extrinsics))
+            inten = scan.intensities[idx] if scan.intensities is not None else np.zeros(idx.size, np.float32)
             self._parts.append((r[idx], idx, t[idx], inten, self._dirs[key][0]))
-            self._scans += 1
-        self._assembly_s += time.perf_counter() - t_start
-        if t[-1] >= sw.end_ns:
-            out += self._emit()
-        return out
+        self._buffer_s += time.perf_counter() - t_start
+        return out + self._emit_ready(int(t[-1]) + 1)
 
     def finish(self) -> list[AssembledFrame]:
-        """The recording ended: emit the current sweep if the scans reached its end."""
-        return []  # a sweep the scans never finished is incomplete: dropped (its points would be one-sided)
+        """The stream ended: close the last stretch if it is a sweep (``SweepDetector.finish``) and emit it."""
+        for sw in self.detector.finish():
+            self._confirm(sw)
+        last = max((int(p[2][-1]) for p in self._parts), default=None)
+        return self._emit_ready(last + 1) if last is not None else []
 
-    def _emit(self) -> list[AssembledFrame]:
-        sw = self.sweeps[self._k]
-        self._k += 1
-        parts, self._parts = self._parts, []
-        scans, dropped, t_asm = self._scans, self._dropped, self._assembly_s
-        self._scans = self._dropped = 0
-        self._assembly_s = 0.0
+    # ------------------------------------------------------------------ assembly
+    def _emit_ready(self, scans_until_ns: int) -> list[AssembledFrame]:
+        """Emit every confirmed sweep whose end the scans have passed."""
+        out = []
+        while self.sweeps and self.sweeps[0].end_ns <= scans_until_ns:
+            frame = self._assemble(self.sweeps.pop(0))
+            if frame is not None:
+                out.append(frame)
+        return out
+
+    def _take(self, sw: Sweep) -> tuple[list[tuple], int]:
+        """Cut the beams of ``[start, end)`` from the buffer (earlier beams are dropped); return them and the scan count."""
+        take, keep, scans = [], [], 0
+        for part in self._parts:
+            ts = part[2]
+            if ts[-1] < sw.start_ns:
+                continue  # before the sweep: no frame will want it
+            if ts[0] >= sw.end_ns:
+                keep.append(part)
+                continue
+            if ts[0] >= sw.start_ns and ts[-1] < sw.end_ns:  # wholly inside (all but the two boundary scans)
+                take.append(part)
+                scans += 1
+                continue
+            m = (ts >= sw.start_ns) & (ts < sw.end_ns)
+            if m.any():
+                take.append(tuple(x[m] if isinstance(x, np.ndarray) else x for x in part))
+                scans += 1
+            if ts[-1] >= sw.end_ns:
+                rest = ts >= sw.end_ns
+                keep.append(tuple(x[rest] if isinstance(x, np.ndarray) else x for x in part))
+        self._parts = keep
+        return take, scans
+
+    def _track(self, t_from: int, t_to: int) -> MotionTrack | None:
+        """The motion of O3d from the buffered wheel speeds and IMU (eqs. 15–21); they must cover ``[t_from, t_to]``."""
+        if not self.cfg.motion.enabled:
+            return None
+        wt, wv = self._wheels.arrays()
+        if wt.size < 2:
+            raise InputError("no wheel speeds: cannot compensate the motion (set motion.enabled=false to assemble "
+                             "without it)")
+        if wt[0] > t_from + 50_000_000 or wt[-1] < t_to - 50_000_000:
+            raise InputError(f"the wheel speeds cover {wt[0]}…{wt[-1]} ns, not the sweep {t_from}…{t_to} ns: "
+                             "cannot compensate the motion")
+        it, iq = self._imu.arrays()
+        use_imu = it.size >= 2
+        if self._use_imu and not use_imu and "planar" not in " ".join(self.notes):
+            self.notes.append("no IMU orientations: planar motion compensation (yaw from the wheels only)")
+        m = self.cfg.motion
+        return motion_track(wt, wv, wheel_radius=m.wheel_radius, track_width=m.track_width, lever_arm=self.lever_arm,
+                            imu_stamps_ns=it if use_imu else None, imu_quats=iq if use_imu else None,
+                            imu_smoothing_s=m.imu_smoothing_s)
+
+    def _assemble(self, sw: Sweep) -> AssembledFrame | None:
+        parts, scans = self._take(sw)
+        t_asm = self._buffer_s
+        self._buffer_s = 0.0
         if not parts:
-            return []
+            return None
         t1 = time.perf_counter()
-        ranges = np.concatenate([p[0] for p in parts]).astype(np.float64)
+        ranges = np.concatenate([p[0] for p in parts])  # float32, as in the message
         tb = np.concatenate([p[2] for p in parts])
         inten = np.concatenate([p[3] for p in parts]).astype(np.float32)
         tables = {gid: table for gid, table in self._dirs.values()}
         if len({p[4] for p in parts}) == 1:
             beam = np.concatenate([p[1] for p in parts])
             table = tables[parts[0][4]]
-            dirs = tuple(np.ascontiguousarray(table[:, j])[beam] for j in range(3))
+            dirs = tuple(np.ascontiguousarray(table[:, j], dtype=np.float32)[beam] for j in range(3))
         else:  # scans of different geometries in one sweep
-            d = np.concatenate([tables[p[4]][p[1]] for p in parts])
+            d = np.concatenate([tables[p[4]][p[1]] for p in parts]).astype(np.float32)
             dirs = (d[:, 0].copy(), d[:, 1].copy(), d[:, 2].copy())
-        sync = servo_angle_at(tb, self.enc_t, self.enc_theta, max_gap_ns=self.max_gap_ns, offset_ns=self.offset_ns)
-        dropped += int((~sync.valid).sum())  # eq. 14 has no bracket (encoder gap, outside its span): not guessed
-        if not sync.valid.all():
-            v = sync.valid
+        enc_t, enc = self._enc.arrays()
+        sync = servo_angle_at(tb, enc_t, enc[:, 0], max_gap_ns=self.max_gap_ns, offset_ns=self.offset_ns)
+        dropped = int((~sync.valid).sum())  # eq. 14 has no bracket (encoder gap, outside its span): not guessed
+        v = sync.valid
+        if not v.all():
             ranges, tb, inten = ranges[v], tb[v], inten[v]
             dirs = tuple(col[v] for col in dirs)
-        pts = roll_beams(ranges, dirs, sync.theta[sync.valid], self.extrinsics)  # eqs. 12–13
+        pts = roll_beams(ranges, dirs, sync.theta[v], self.extrinsics)  # eqs. 12–13
         t_asm += time.perf_counter() - t1
-        if pts.shape[0] == 0:
-            return []
-        t0 = time.perf_counter()
-        deskewed = False
-        if self.track is not None:
-            lo, hi = self.track.span_ns
-            if tb[0] < lo - 50_000_000 or sw.end_ns > hi + 50_000_000:
-                raise InputError(f"sweep {self._index} ({tb[0]}…{sw.end_ns} ns) lies outside the wheel odometry "
-                                 f"({lo}…{hi} ns): cannot compensate the motion")
-            pts = deskew(pts, tb, sw.end_ns, self.track)
-            deskewed = True
         timings = {"assemble": t_asm}
+        if pts.shape[0] == 0:
+            self._forget(sw.end_ns - _MARGIN_NS)
+            self._prev_end = sw.end_ns
+            return None
+        t0 = time.perf_counter()
+        need = int(tb[0]) if self._prev_end is None else min(int(tb[0]), self._prev_end)
+        track = self._track(need, sw.end_ns)  # covers this sweep's beams and the previous frame's end (eq. 23)
+        deskewed = track is not None
         if deskewed:
+            pts = deskew(pts, tb, sw.end_ns, track)
             timings["deskew"] = time.perf_counter() - t0
-        frame = AssembledFrame(self._index, sw.end_ns, pts, tb, inten, scans, dropped, deskewed, timings)
+        self._forget(sw.end_ns - _MARGIN_NS)  # the next frame needs samples from this frame's end on
+        self._prev_end = sw.end_ns
+        frame = AssembledFrame(self._index, sw.end_ns, pts, tb, inten, scans, dropped, deskewed, timings, track)
         self._index += 1
-        return [frame]
+        return frame
 
-
-def assembled_frames(scans, assembler: FrameAssembler) -> Iterator[AssembledFrame]:
-    """Every frame the scans of an iterable complete, in order."""
-    for scan in scans:
-        yield from assembler.add_scan(scan)
-    yield from assembler.finish()
+    def _forget(self, t_ns: int) -> None:
+        """Drop motion samples older than needed by the next frame (its prediction starts at this frame's end)."""
+        for series in (self._wheels, self._imu):
+            series.forget_before(t_ns)
+        self._enc.forget_before(t_ns)

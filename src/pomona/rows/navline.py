@@ -74,14 +74,19 @@ class NavLineEstimator:
         self.last: Line | None = None
         self.last_ns: int | None = None
 
-    def predict(self, stamp_ns: int) -> Line:
-        """Eq. 23: the last line moved by the motion from its stamp to ``stamp_ns`` (the initial line before any)."""
+    def predict(self, stamp_ns: int, track: MotionTrack | None = None) -> Line:
+        """Eq. 23: the last line moved by the motion from its stamp to ``stamp_ns`` (the initial line before any).
+
+        ``track`` (default: the estimator's own) gives the motion; without one the last
+        line is used as it is.
+        """
         s = self.cfg.split
         if self.last is None or self.last_ns is None:
             return Line(s.initial_k, s.initial_b)
-        if self.track is None:
+        track = track if track is not None else self.track
+        if track is None:
             return self.last
-        rot, trans = self.track.relative(self.last_ns, stamp_ns)
+        rot, trans = track.relative(self.last_ns, stamp_ns)
         line = self.last.transformed(rot[:2, :2], trans[:2])
         if s.reanchor:
             off = -line.offset(0.0, 0.0)  # signed distance of the line from the robot (left positive)
@@ -101,12 +106,11 @@ class NavLineEstimator:
         t1 = time.perf_counter()
         tm["filter"] = t1 - t0
         ground = self.ground.ground_mask(pts, inten)
-        obj = pts[~ground]
-        if s.z_max is not None:
-            obj = obj[obj[:, 2] <= s.z_max]
+        above = ~ground if s.z_max is None else ~ground & (pts[:, 2] <= s.z_max)
+        obj = pts[above]
         t2 = time.perf_counter()
         tm["ground"] = t2 - t1
-        pred = self.predict(frame.stamp_ns)
+        pred = self.predict(frame.stamp_ns, frame.track)
         if abs(np.degrees(pred.angle)) > s.max_row_angle_deg:
             tm["ground"] = t2 - t1
             tm["total"] = time.perf_counter() - t0 + sum(frame.timings.values())

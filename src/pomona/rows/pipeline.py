@@ -9,7 +9,7 @@ run live; this module only wires them to a file.
 from __future__ import annotations
 
 import csv
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -19,9 +19,7 @@ from pomona.errors import InputError
 from pomona.rows.config import RowsConfig
 from pomona.rows.frames import AssembledFrame, FrameAssembler
 from pomona.rows.navline import FrameResult, NavLineEstimator
-from pomona.rows.odometry import MotionTrack, motion_track
 from pomona.rows.recording import RollingStreams, read_streams
-from pomona.rows.sweeps import find_sweeps
 
 CSV_HEADER = ("stamp_ns", "k", "b")
 
@@ -36,27 +34,21 @@ class RowsRun:
     sweeps: int = 0
 
 
-def prepare(rec, cfg: RowsConfig) -> tuple[RollingStreams, FrameAssembler, MotionTrack | None]:
-    """Read the small streams of ``rec`` and build the motion track and the frame assembler."""
+def prepare(rec, cfg: RowsConfig) -> tuple[RollingStreams, FrameAssembler]:
+    """Read the small streams of ``rec`` and feed them to a new :class:`FrameAssembler` (scans follow)."""
     streams = read_streams(rec, cfg)
-    sweeps = find_sweeps(streams.enc_t, streams.enc_theta, min_span=np.radians(cfg.assembly.min_sweep_deg))
-    if not sweeps:
-        span = np.degrees(np.ptp(streams.enc_theta))
-        raise InputError(f"the servo never swept {cfg.assembly.min_sweep_deg:g}° (its angle spans {span:.1f}°): "
-                         "no 3D frame to assemble", path=rec.path, topic=cfg.servo_topic)
-    track = motion_track(streams.wheel_t, streams.wheel_speed, wheel_radius=cfg.motion.wheel_radius,
-                         track_width=cfg.motion.track_width, lever_arm=streams.lever_arm,
-                         imu_stamps_ns=streams.imu_t, imu_quats=streams.imu_q,
-                         imu_smoothing_s=cfg.motion.imu_smoothing_s)
-    return streams, FrameAssembler(sweeps, streams.enc_t, streams.enc_theta, track, cfg), track
-
-
-def iter_frames(rec, cfg: RowsConfig) -> Iterator[tuple[AssembledFrame, MotionTrack | None]]:
-    """Assembled (and deskewed) frames of an open recording, with the motion track."""
-    _, assembler, track = prepare(rec, cfg)
-    for scan in rec.scans(rec.resolve_topic(cfg.scan_topic)):
-        for frame in assembler.add_scan(scan):
-            yield frame, track
+    span = float(np.ptp(streams.enc_theta))
+    asm = FrameAssembler(cfg, lever_arm=streams.lever_arm)
+    if cfg.assembly.min_sweep_deg is None:  # a recording: its whole encoder stream says how far the servo rolls
+        asm.detector.min_span = max(0.8 * span, np.radians(5.0))
+    asm.add_wheels(streams.wheel_t, streams.wheel_speed)
+    if streams.imu_t is not None:
+        asm.add_imu(streams.imu_t, streams.imu_q)
+    asm.add_encoder(streams.enc_t, streams.enc_theta)
+    if asm.sweeps_seen == 0 and span < asm.detector.min_span:  # not even one stretch from start to end qualifies
+        raise InputError(f"the servo never swept {np.degrees(asm.detector.min_span):.1f}° (its angle spans "
+                         f"{np.degrees(span):.1f}°): no 3D frame to assemble", path=rec.path, topic=cfg.servo_topic)
+    return streams, asm
 
 
 def run_recording(path: str | Path, cfg: RowsConfig | None = None, *, keep_clouds: bool = False,
@@ -68,18 +60,25 @@ def run_recording(path: str | Path, cfg: RowsConfig | None = None, *, keep_cloud
     cfg = cfg or RowsConfig()
     run = RowsRun(Path(path))
     with open_recording(path) as rec:
-        streams, assembler, track = prepare(rec, cfg)
+        streams, asm = prepare(rec, cfg)
         run.notes += streams.notes
-        run.sweeps = len(assembler.sweeps)
-        est = NavLineEstimator(cfg, track, keep_clouds=keep_clouds)
-        for scan in rec.scans(rec.resolve_topic(cfg.scan_topic)):
-            for frame in assembler.add_scan(scan):
+        est = NavLineEstimator(cfg, keep_clouds=keep_clouds)
+        total = asm.sweeps_seen + 1
+
+        def handle(frames: list[AssembledFrame]) -> None:
+            for frame in frames:
                 res = est.update(frame)
                 run.results.append(res)
                 if on_frame is not None:
                     on_frame(res, frame)
                 if progress is not None:
-                    progress(len(run.results), run.sweeps)
+                    progress(len(run.results), max(total, len(run.results)))
+
+        for scan in rec.scans(rec.resolve_topic(cfg.scan_topic)):
+            handle(asm.add_scan(scan))
+        handle(asm.finish())
+        run.sweeps = asm.sweeps_seen
+        run.notes += [n for n in asm.notes if n not in run.notes]
     if not run.results:
         raise InputError(f"no complete roll sweep in the scans ({run.sweeps} sweeps in the encoder stream)", path=path)
     return run

@@ -81,12 +81,16 @@ def principal_axes(cov: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return lam, v
 
 
-def neighbourhood_covariances(points: np.ndarray, k: int, workers: int = -1) -> np.ndarray:
-    """Eqs. 26–28 for every point over its ``k`` nearest neighbours (itself included): ``(N, 3, 3)``."""
+def neighbourhood_covariances(points: np.ndarray, k: int, workers: int = 1) -> np.ndarray:
+    """Eqs. 26–28 for every point over its ``k`` nearest neighbours (itself included): ``(N, 3, 3)``.
+
+    The tree is built unbalanced (``balanced_tree=False``: a third faster to build and
+    query for the few thousand thinned points of a row; the neighbours are the same).
+    """
     p = np.asarray(points, dtype=np.float64)
     k = int(min(k, p.shape[0]))
-    _, idx = cKDTree(p).query(p, k, workers=workers)
-    g = p[idx.reshape(p.shape[0], k)]
+    _, idx = cKDTree(p, balanced_tree=False, compact_nodes=False).query(p, k, workers=workers)
+    g = p.astype(np.float32)[idx.reshape(p.shape[0], k)]  # centred neighbourhoods of a few cm: float32 is plenty
     g -= g.mean(axis=1, keepdims=True)  # eqs. 26–27
     cov = np.empty((p.shape[0], 3, 3))
     for i in range(3):  # eq. 28, the six distinct entries

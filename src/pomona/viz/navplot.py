@@ -27,8 +27,8 @@ def draw_navline(result, path: str | Path, *, evaluation=None, true_line=None, t
 
     if "ground" in c:
         g = sample(c["ground"])
-        ax.scatter(g[:, 0], g[:, 1], s=0.2, c="#d9c9a3", label=f"ground ({len(c['ground'])})", rasterized=True)
-    for side, col in (("left", "#5b8def"), ("right", "#e0843c")):
+        ax.scatter(g[:, 0], g[:, 1], s=0.2, c="#cfcfcf", label=f"ground ({len(c['ground'])})", rasterized=True)
+    for side, col in (("left", "#2f6fe0"), ("right", "#c2412d")):
         if f"{side}_row" in c:
             r = sample(c[f"{side}_row"])
             ax.scatter(r[:, 0], r[:, 1], s=0.3, c=col, alpha=0.5, label=f"{side} row points", rasterized=True)
@@ -47,19 +47,24 @@ def draw_navline(result, path: str | Path, *, evaluation=None, true_line=None, t
     if true_line is not None:
         ax.plot(x, true_line[0] * x + true_line[1], "b--", lw=1.0, label="true line")
     ax.plot([0], [0], "k^", ms=8, label="lidar (O3d)")
+    ax.plot([0, 1.2], [0, 0], "k-", lw=1)  # heading (x forward)
     ax.set_xlim(-6, 14)
     ax.set_ylim(-6, 6)
     ax.set_aspect("equal")
     ax.set_xlabel("x (m, forward)")
     ax.set_ylabel("y (m, left)")
     ax.set_title(title or f"frame {result.index}: {result.status}")
-    ax.legend(loc="upper right", fontsize=7, markerscale=4)
+    leg = ax.legend(loc="upper right", fontsize=7)
+    for h in leg.legend_handles:
+        if hasattr(h, "set_sizes"):
+            h.set_sizes([12])
     if evaluation is not None:
         ax2 = axes[0, 1]
         idx = np.arange(len(evaluation.stamps_ns))
         ax2.plot(idx, evaluation.distance_m * 100, "o-", c="#c0392b", label="distance error (cm)")
         ax2.plot(idx, evaluation.angle_deg, "s-", c="#2c3e50", label="angle error (°)")
         ax2.set_xlabel("frame")
+        ax2.xaxis.get_major_locator().set_params(integer=True)
         s = evaluation.summary()
         if s["frames"]:
             ax2.set_title(f"mean {s['mean_distance_error_m'] * 1000:.1f} mm, {s['mean_angle_error_deg']:.3f}°")
