@@ -33,8 +33,9 @@ test: sysdeps $(STAMP)
 test-fast: $(STAMP)
 	$(BIN)/python -m pytest -q -m "not slow"
 
-# The quick benchmarks; bench_legs.py (~30 min), bench_torso.py (~11 min) and the 1,000-run fault campaign
-# (`pomona follow faults --runs 1000 --jobs 2`, ~7 min) run by hand (BENCHMARKS.md).
+# The quick benchmarks; bench_legs.py (~30 min), bench_torso.py (~11 min), the 1,000-run fault campaign
+# (`pomona follow faults --runs 1000 --jobs 2`, ~7 min) and the three-seed rows studies
+# (`bench_rows.py --seeds 1 2 3 --study main table3 ablation`, ~10 min the first time) run by hand (BENCHMARKS.md).
 bench: $(STAMP) $(PEERS)
 	$(BIN)/python benchmarks/bench_sim.py
 	$(BIN)/python benchmarks/bench_read.py
@@ -45,6 +46,9 @@ bench: $(STAMP) $(PEERS)
 	$(BIN)/python benchmarks/bench_pipeline_real.py
 	$(BIN)/python benchmarks/bench_follow_decision.py
 	$(BIN)/python benchmarks/bench_follow.py --seeds 1 2 3
+	$(BIN)/python benchmarks/bench_rows.py --seeds 1
+	$(BIN)/python benchmarks/bench_rows_speed.py
+	$(BIN)/python benchmarks/bench_rows_real.py
 
 # Peer trackers for benchmarks/bench_tracking.py only (never imported by pomona). norfair
 # pins numpy<2 and rich<15 without needing them; --no-deps keeps the venv's numpy 2.

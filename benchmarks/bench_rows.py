@@ -26,6 +26,7 @@ RUNS = {  # name: (scenario, sim overrides, pipeline overrides)
     "centre 0.2 m/s": ("rows-centre", ["robot.speed=0.2", "duration=60"], []),
     "near row 0.5 m/s": ("rows-near", [], []),
     "U-turn 0.5 m/s": ("rows-uturn", [], []),
+    "U-turn 0.2 m/s": ("rows-uturn", ["robot.speed=0.2", "duration=130"], []),
     "wide rows (12 m) 0.5 m/s": ("rows-wide", [], ["split.row_width=12", "split.row_spacing=12"]),
 }
 TABLE3 = {  # vertical FoV / resolution: φ and ω (R = ω/f at 30 Hz)
@@ -87,6 +88,7 @@ def evaluate(path: Path, overrides: list[str]) -> dict:
         status[r.status] = status.get(r.status, 0) + 1
     allok = np.isfinite(ev.angle_deg)
     return {"frames": len(run.results), "angle": ev.angle_deg[ok], "dist": ev.distance_m[ok], "status": status,
+            "per_frame": list(zip(ev.stamps_ns.tolist(), ev.in_row.tolist(), ev.angle_deg.tolist(), ev.distance_m.tolist())),
             "angle_all": ev.angle_deg[allok], "dist_all": ev.distance_m[allok],
             "stage_ms": {k: 1000 * float(np.mean([r.timings.get(k, 0.0) for r in run.results]))
                          for k in run.results[0].timings}}
@@ -116,6 +118,38 @@ def table(rows: list[tuple[str, list[dict]]]) -> None:
             print(f"| {name} | {len(results)} | {frames} (0) | – | – | – | – | {every} | {stat} |", flush=True)
 
 
+def per_frame_figure(rows: list[tuple[str, list[dict]]], seeds: list[int], path: Path) -> None:
+    """Angle and distance error per frame for every main run and seed (seed 004 Fig. 20), in-row frames filled."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(2, len(rows), figsize=(3.2 * len(rows), 5.5), sharey="row", squeeze=False)
+    for j, (name, results) in enumerate(rows):
+        for seed, r in zip(seeds, results):
+            pf = np.array([(i, inr, a, d) for i, (_, inr, a, d) in enumerate(r["per_frame"])], float).reshape(-1, 4)
+            for k, (col, scale) in enumerate(((2, 1.0), (3, 1000.0))):
+                ax = axes[k, j]
+                line, = ax.plot(pf[:, 0], pf[:, col] * scale, "-", lw=0.8, label=f"seed {seed}")
+                inr = pf[:, 1] > 0
+                ax.plot(pf[inr, 0], pf[inr, col] * scale, "o", ms=3, color=line.get_color())
+                ax.plot(pf[~inr, 0], pf[~inr, col] * scale, "o", ms=3, mfc="none", color=line.get_color())
+        axes[0, j].set_title(name, fontsize=9)
+        axes[1, j].set_xlabel("frame (with a line)")
+        for k in range(2):
+            axes[k, j].xaxis.get_major_locator().set_params(integer=True)
+    axes[0, 0].set_ylabel("angle error (°)")
+    axes[1, 0].set_ylabel("distance error (mm)")
+    axes[0, 0].set_ylim(0, 1.0)
+    axes[1, 0].set_ylim(0, 60)
+    axes[0, 0].legend(fontsize=7)
+    fig.suptitle("navigation-line errors per frame (filled: in the row; open: row end or after a turn)", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
 def main() -> None:
     """Run the chosen studies and print their tables."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -124,6 +158,8 @@ def main() -> None:
     ap.add_argument("--cache", type=Path, default=Path("benchmarks/.cache/rows"))
     ap.add_argument("--true-extrinsics", action="store_true", help="skip the calibration: use the simulator's truth")
     ap.add_argument("--set", dest="overrides", action="append", default=[], help="RowsConfig override for every run")
+    ap.add_argument("--per-frame", type=Path, default=None, help="CSV of every frame's errors (main runs)")
+    ap.add_argument("--figure", type=Path, default=None, help="PNG of the per-frame errors (main runs, seed Fig. 20)")
     args = ap.parse_args()
     t0 = time.perf_counter()
     ext = {s: (true_extrinsics() if args.true_extrinsics else calibrated(args.cache, s)) for s in args.seeds}
@@ -136,6 +172,15 @@ def main() -> None:
                                 for s in args.seeds]))
         print("\n**Main runs**\n")
         table(rows)
+        if args.per_frame is not None:
+            with open(args.per_frame, "w") as fh:
+                fh.write("run,seed,frame,stamp_ns,in_row,angle_error_deg,distance_error_m\n")
+                for name, results in rows:
+                    for seed, r in zip(args.seeds, results):
+                        for i, (st, inr, a, d) in enumerate(r["per_frame"]):
+                            fh.write(f"{name},{seed},{i},{st},{int(inr)},{a:.5f},{d:.6f}\n")
+        if args.figure is not None:
+            per_frame_figure(rows, args.seeds, args.figure)
     if "table3" in args.study:
         rows = []
         for name, sim_ov in TABLE3.items():

@@ -178,3 +178,11 @@ def test_beam_table_path_equals_the_direct_formula():
     r, th = rng.uniform(0.1, 25, 5000), rng.uniform(-0.6, 0.6, 5000)
     np.testing.assert_allclose(roll_beams(r, beam_directions(ang, ex)[idx], th, ex), scan_to_o3d(r, ang[idx], th, ex),
                                atol=1e-12)
+
+
+def test_ransac_refit_never_returns_a_line_steeper_than_allowed():
+    rng = np.random.default_rng(8)
+    x = rng.uniform(0, 1, 200)
+    xy = np.column_stack((x, 3.0 * x + rng.normal(0, 0.01, 200)))  # 71.6° from x
+    assert fit_row_line(xy, RansacConfig(max_slope_deg=60.0)).line is None
+    assert fit_row_line(xy, RansacConfig(max_slope_deg=80.0)).line.k == pytest.approx(3.0, abs=0.05)

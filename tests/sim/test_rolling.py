@@ -22,24 +22,11 @@ from pomona.sim.rolling import (
     rot_x,
     wheel_speeds,
 )
-from pomona.sim.scenario import RollingConfig, Scenario, load_scenario
+from pomona.sim.scenario import RollingConfig, load_scenario
+from tests.sim.conftest import make_scenario
 
 DEG = np.pi / 180
 NOISE_FREE = ["range_noise_std=0", "mixed_pixel_prob=0", "dropout_rate=0"]
-
-
-def make_scenario(**kw) -> Scenario:
-    """A flat, empty world with a static robot (as ``scenario_factory`` in conftest), updated with ``kw``."""
-    base = {
-        "name": "test",
-        "duration": 0.3,
-        "robot": {"mode": "static", "start": [0.0, 0.0, 0.0], "size": [0.2, 0.2, 0.1]},
-        "lidar": {"profile": "rplidar_s2", "xyz": [0.0, 0.0, 1.1]},
-        "terrain": {"margin": 2.0},
-    }
-    for key, value in kw.items():
-        base[key] = {**base[key], **value} if isinstance(value, dict) and isinstance(base.get(key), dict) else value
-    return Scenario.model_validate(base)
 
 
 def servo(**kw) -> ServoProfile:

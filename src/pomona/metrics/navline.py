@@ -68,7 +68,13 @@ def read_row_truth(path: str | Path, *, base_frame: str = "base_link", mount_fra
             ts.append(m.msg.header.stamp.sec * 1_000_000_000 + m.msg.header.stamp.nanosec)
             ps.append((p.position.x, p.position.y, p.position.z))
             qs.append((p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w))
-        mount = rec.tf_buffer().lookup_matrix(base_frame, mount_frame)[:3, 3]
+        from pomona.io.tf import TfLookupError
+
+        try:
+            mount = rec.tf_buffer().lookup_matrix(base_frame, mount_frame)[:3, 3]
+        except TfLookupError as exc:
+            raise InputError(f"no {base_frame} → {mount_frame} transform, so no rolling-lidar O3d frame to compare "
+                             f"lines in ({exc})", path=path) from None
     return RowTruth(row, xy, np.array(ts, np.int64), np.array(ps, float), np.array(qs, float), mount)
 
 

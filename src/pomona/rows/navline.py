@@ -64,29 +64,40 @@ def _shift(line: Line, dist: float) -> Line:
 
 
 class NavLineEstimator:
-    """Frames in, navigation lines out. State: the previous line and its stamp; Patchwork++'s temporal state."""
+    """Frames in, navigation lines out (seed 004 §2.5).
+
+    State: the last line found, its stamp, the motion of O3d since then (composed
+    frame by frame from each frame's motion track, which covers the time since the
+    previous frame — so the prediction of eq. 23 survives frames without a line),
+    and Patchwork++'s own temporal state.
+    """
 
     def __init__(self, cfg: RowsConfig, track: MotionTrack | None = None, *, keep_clouds: bool = False) -> None:
         self.cfg = cfg
-        self.track = track
+        self.track = track  # optional: one track for the whole run (else each frame brings its own)
         self.ground = GroundRemover(cfg.ground)
         self.keep_clouds = keep_clouds
         self.last: Line | None = None
         self.last_ns: int | None = None
+        self._moved = (np.eye(3), np.zeros(3))  # O3d at last_ns → O3d at _moved_ns
+        self._moved_ns: int | None = None
+
+    def motion_since_last(self, stamp_ns: int, track: MotionTrack | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """``(R, t)`` mapping O3d at the last line's stamp to O3d at ``stamp_ns`` (identity without motion)."""
+        if self.track is not None and self.last_ns is not None:
+            return self.track.relative(self.last_ns, stamp_ns)
+        rot, trans = self._moved
+        if track is not None and self._moved_ns is not None:
+            r2, t2 = track.relative(self._moved_ns, stamp_ns)  # the frame's track covers the previous frame's end
+            rot, trans = r2 @ rot, r2 @ trans + t2
+        return rot, trans
 
     def predict(self, stamp_ns: int, track: MotionTrack | None = None) -> Line:
-        """Eq. 23: the last line moved by the motion from its stamp to ``stamp_ns`` (the initial line before any).
-
-        ``track`` (default: the estimator's own) gives the motion; without one the last
-        line is used as it is.
-        """
+        """Eq. 23: the last line moved by the motion from its stamp to ``stamp_ns`` (the initial line before any)."""
         s = self.cfg.split
         if self.last is None or self.last_ns is None:
             return Line(s.initial_k, s.initial_b)
-        track = track if track is not None else self.track
-        if track is None:
-            return self.last
-        rot, trans = track.relative(self.last_ns, stamp_ns)
+        rot, trans = self.motion_since_last(stamp_ns, track)
         line = self.last.transformed(rot[:2, :2], trans[:2])
         if s.reanchor:
             off = -line.offset(0.0, 0.0)  # signed distance of the line from the robot (left positive)
@@ -94,6 +105,15 @@ class NavLineEstimator:
             if n != 0:  # the robot is in another alley: the same line, whole spacings over
                 line = _shift(line, -n * s.row_spacing)
         return line
+
+    def _advance(self, stamp_ns: int, track: MotionTrack | None, line: Line | None) -> None:
+        """Remember the motion up to this frame, or restart it at this frame's new line."""
+        if line is not None:
+            self.last, self.last_ns = line, stamp_ns
+            self._moved = (np.eye(3), np.zeros(3))
+        elif self.last is not None:
+            self._moved = self.motion_since_last(stamp_ns, track)
+        self._moved_ns = stamp_ns
 
     def update(self, frame: AssembledFrame) -> FrameResult:
         """Process one frame (module docstring) and remember its line for the next."""
@@ -115,6 +135,7 @@ class NavLineEstimator:
             tm["ground"] = t2 - t1
             tm["total"] = time.perf_counter() - t0 + sum(frame.timings.values())
             counts = {"points": int(p.shape[0]), "kept": int(pts.shape[0]), "ground": int(ground.sum())}
+            self._advance(frame.stamp_ns, frame.track, None)
             return FrameResult(frame.index, frame.stamp_ns, None, None, None, pred, "turning", counts,
                                {**frame.timings, **tm})
         lmask, rmask = split_rows(obj[:, :2], pred, s.row_width, outer=s.outer_rows)
@@ -141,6 +162,10 @@ class NavLineEstimator:
                 clouds[f"{name}_row"] = side
                 clouds[f"{name}_trunk"] = cand[fit.inliers] if fit.line is not None else cand[:0]
         tm["vertical"], tm["ransac"] = tv, tr
+        for name in ("left", "right"):  # a row line across the predicted rows is not a row of this alley
+            ln = sides[name]
+            if ln is not None and abs(np.degrees(ln.angle - pred.angle)) > s.max_row_angle_deg:
+                sides[name] = None
         left, right = sides["left"], sides["right"]
         if left is not None and right is not None and \
                 abs(np.degrees(left.angle - right.angle)) > s.max_divergence_deg:
@@ -157,8 +182,7 @@ class NavLineEstimator:
             line, status = _shift(right, half), "right-only"
         else:
             line, status = None, "predicted"
-        if line is not None:
-            self.last, self.last_ns = line, frame.stamp_ns
+        self._advance(frame.stamp_ns, frame.track, line)
         if self.keep_clouds:
             clouds["cloud"] = pts
             clouds["ground"] = pts[ground]

@@ -85,7 +85,8 @@ def fit_row_line(xy: np.ndarray, cfg: RansacConfig | None = None) -> RansacResul
         p0, dv = centre, direction
     else:
         p0, dv = p1[best], d[best] / length[best]
-    if inl.sum() < cfg.min_inliers or abs(dv[0]) < 1e-9:
+    steep = abs(dv[1]) > np.tan(np.radians(cfg.max_slope_deg)) * abs(dv[0])  # the refit can turn past the limit
+    if inl.sum() < cfg.min_inliers or abs(dv[0]) < 1e-9 or steep:
         return RansacResult(None, inl, int(ok.sum()))
     k = dv[1] / dv[0]
     return RansacResult(Line(float(k), float(p0[1] - k * p0[0])), inl, int(ok.sum()))

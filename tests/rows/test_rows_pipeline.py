@@ -87,7 +87,7 @@ def test_all_ground_frame_gives_no_line_and_keeps_the_prediction(frames, rows_cf
     assert res.status == "predicted" and res.line is None
     assert est.last is first.line  # the next frame is still predicted from the last line found
     again = est.predict(f.stamp_ns, f.track)  # eq. 23 from the last line found, moved by the 4 m driven since
-    assert (res.predicted.k, res.predicted.b) == (again.k, again.b)
+    assert (res.predicted.k, res.predicted.b) == pytest.approx((again.k, again.b), abs=1e-12)
     assert abs(res.predicted.b - first.line.b) < 0.1 and (res.predicted.k, res.predicted.b) != (first.line.k, first.line.b)
 
 
@@ -195,3 +195,15 @@ def test_navline_csv_with_a_bad_header_is_refused(tmp_path):
     p.write_text("t,k,b\n1,0,0\n")
     with pytest.raises(InputError, match="stamp_ns,k,b"):
         read_navlines(p)
+
+
+def test_a_row_line_across_the_prediction_is_not_kept(frames, rows_cfg):
+    """A line far from the predicted rows' direction is dropped, so it cannot poison the next prediction."""
+    fr, _ = frames
+    f = fr[0]
+    c, s = np.cos(np.radians(60)), np.sin(np.radians(60))
+    turned = replace(f, points=f.points @ np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]], np.float32).T)
+    cfg = rows_cfg.model_copy(update={"ransac": rows_cfg.ransac.model_copy(update={"max_slope_deg": 89.0})})
+    est = NavLineEstimator(cfg)
+    res = est.update(turned)  # the prediction is the robot's x axis; the rows now run at 60° to it
+    assert res.left is None and res.right is None and res.status == "predicted" and est.last is None
