@@ -186,3 +186,22 @@ def test_ransac_refit_never_returns_a_line_steeper_than_allowed():
     xy = np.column_stack((x, 3.0 * x + rng.normal(0, 0.01, 200)))  # 71.6° from x
     assert fit_row_line(xy, RansacConfig(max_slope_deg=60.0)).line is None
     assert fit_row_line(xy, RansacConfig(max_slope_deg=80.0)).line.k == pytest.approx(3.0, abs=0.05)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 400), st.floats(0.0, 3.0), st.integers(0, 3))
+def test_any_cloud_gives_candidates_and_a_line_or_none_without_crashing(n, spread, kind):
+    rng = np.random.default_rng(n)
+    if kind == 0:
+        p = rng.normal(0, spread + 1e-3, (n, 3))
+    elif kind == 1:  # all points equal
+        p = np.ones((n, 3))
+    elif kind == 2:  # a vertical line: degenerate neighbourhoods
+        p = np.column_stack((np.zeros(n), np.zeros(n), np.linspace(0, 1, n)))
+    else:  # points on a horizontal line along y (perpendicular to the rows)
+        p = np.column_stack((np.zeros(n), np.linspace(-2, 2, n), np.zeros(n)))
+    idx = vertical_candidates(p)
+    assert idx.dtype.kind == "i" and np.all((idx >= 0) & (idx < max(n, 1)))
+    res = fit_row_line(p[idx, :2])
+    if res.line is not None:
+        assert np.isfinite(res.line.k) and np.isfinite(res.line.b) and abs(res.line.angle) <= np.radians(60) + 1e-9

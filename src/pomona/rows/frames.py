@@ -138,33 +138,33 @@ class FrameAssembler:
         self.sweeps_seen += 1
 
     def add_scan(self, scan: LaserScan) -> list[AssembledFrame]:
-        """Buffer one scan's valid beams; return the frames now complete (usually none, sometimes one)."""
+        """Buffer one scan; return the frames now complete (usually none, sometimes one).
+
+        Nothing is computed per scan: the sweep's scans are stacked and masked in one pass
+        when the sweep is assembled.
+        """
         t_start = time.perf_counter()
-        key_t = (scan.n_beams, float(scan.time_increment))
-        offs = self._offsets.get(key_t)
-        if offs is None:  # beam i at stamp + i·time_increment, as LaserScan.beam_stamps_ns
-            offs = self._offsets[key_t] = np.round(np.arange(scan.n_beams) * scan.time_increment * 1e9).astype(np.int64)
-        t = scan.stamp_ns + offs
-        out = self._emit_ready(int(t[0]))
-        r = scan.ranges
+        key = (scan.n_beams, float(scan.angle_min), float(scan.angle_increment), float(scan.time_increment))
+        geo = self._dirs.get(key)
+        if geo is None:  # eq. 12's beam directions and the beams' time offsets, once per scan geometry
+            offs = np.round(np.arange(scan.n_beams) * scan.time_increment * 1e9).astype(np.int64)
+            geo = self._dirs[key] = (len(self._dirs), beam_directions(scan.angles(), self.extrinsics), offs)
         a = self.cfg.assembly
-        lo, hi = np.float32(max(scan.range_min, a.min_range)), np.float32(min(scan.range_max, a.max_range))
-        with np.errstate(invalid="ignore"):
-            idx = np.flatnonzero((r > lo) & (r < hi))  # NaN and inf compare false
-        if idx.size:  # the maths waits for the sweep's end: one vectorised pass over all its beams
-            key = (scan.n_beams, float(scan.angle_min), float(scan.angle_increment))
-            if key not in self._dirs:  # eq. 12's beam directions, once per scan geometry
-                self._dirs[key] = (len(self._dirs), beam_directions(scan.angles(), self.extrinsics))
-            inten = scan.intensities[idx] if scan.intensities is not None else np.zeros(idx.size, np.float32)
-            self._parts.append((r[idx], idx, t[idx], inten, self._dirs[key][0]))
+        lo, hi = max(scan.range_min, a.min_range), min(scan.range_max, a.max_range)
+        t0, t1 = scan.stamp_ns, scan.stamp_ns + int(geo[2][-1])
+        out = self._emit_ready(t0)
+        self._parts.append((t0, t1, scan.ranges, scan.intensities, geo[0], lo, hi))
+        since = self.detector.current_start_ns
+        if not self.sweeps and since is not None and self._parts[0][1] < since - self.offset_ns:
+            self._parts = [p for p in self._parts if p[1] >= since - self.offset_ns]  # before any frame to come
         self._buffer_s += time.perf_counter() - t_start
-        return out + self._emit_ready(int(t[-1]) + 1)
+        return out + self._emit_ready(t1 + 1)
 
     def finish(self) -> list[AssembledFrame]:
         """The stream ended: close the last stretch if it is a sweep (``SweepDetector.finish``) and emit it."""
         for sw in self.detector.finish():
             self._confirm(sw)
-        last = max((int(p[2][-1]) for p in self._parts), default=None)
+        last = max((p[1] for p in self._parts), default=None)
         return self._emit_ready(last + 1) if last is not None else []
 
     # ------------------------------------------------------------------ assembly
@@ -177,29 +177,44 @@ class FrameAssembler:
                 out.append(frame)
         return out
 
-    def _take(self, sw: Sweep) -> tuple[list[tuple], int]:
-        """Cut the beams of ``[start, end)`` from the buffer (earlier beams are dropped); return them and the scan count."""
-        take, keep, scans = [], [], 0
+    def _take(self, sw: Sweep) -> list[tuple]:
+        """The buffered scans with a beam in ``[start, end)``; scans before the sweep are dropped, scans reaching
+        past its end stay for the next one."""
+        take, keep = [], []
         for part in self._parts:
-            ts = part[2]
-            if ts[-1] < sw.start_ns:
+            t0, t1 = part[0], part[1]
+            if t1 < sw.start_ns:
                 continue  # before the sweep: no frame will want it
-            if ts[0] >= sw.end_ns:
-                keep.append(part)
-                continue
-            if ts[0] >= sw.start_ns and ts[-1] < sw.end_ns:  # wholly inside (all but the two boundary scans)
+            if t0 < sw.end_ns:
                 take.append(part)
-                scans += 1
-                continue
-            m = (ts >= sw.start_ns) & (ts < sw.end_ns)
-            if m.any():
-                take.append(tuple(x[m] if isinstance(x, np.ndarray) else x for x in part))
-                scans += 1
-            if ts[-1] >= sw.end_ns:
-                rest = ts >= sw.end_ns
-                keep.append(tuple(x[rest] if isinstance(x, np.ndarray) else x for x in part))
+            if t1 >= sw.end_ns:
+                keep.append(part)
         self._parts = keep
-        return take, scans
+        return take
+
+    def _beams(self, parts: list[tuple], sw: Sweep):
+        """Stack the scans of one geometry and keep the valid beams inside the sweep: ranges, stamps, intensities,
+        beam directions (float32 columns)."""
+        gid = parts[0][4]
+        table, offs = next((g[1], g[2]) for g in self._dirs.values() if g[0] == gid)
+        rng = np.stack([p[2] for p in parts])  # (scans, beams) float32
+        n = rng.shape[1]
+        starts = np.array([p[0] for p in parts], np.int64)
+        lo = np.array([p[5] for p in parts], np.float32)[:, None]
+        hi = np.array([p[6] for p in parts], np.float32)[:, None]
+        with np.errstate(invalid="ignore"):
+            ok = (rng > lo) & (rng < hi)  # NaN and inf compare false
+        for row in {0, len(parts) - 1}:  # only the boundary scans can have beams outside the sweep
+            t = starts[row] + offs
+            ok[row] &= (t >= sw.start_ns) & (t < sw.end_ns)
+        rows, beam = np.nonzero(ok)
+        idx = rows * n + beam
+        inten = np.zeros(idx.size, np.float32)
+        if all(p[3] is not None for p in parts):
+            inten = np.stack([p[3] for p in parts]).ravel()[idx]
+        dirs = tuple(np.ascontiguousarray(table[:, j], dtype=np.float32)[beam] for j in range(3))
+        scans = int(np.count_nonzero(ok.any(axis=1)))
+        return rng.ravel()[idx], starts[rows] + offs[beam], inten, dirs, scans
 
     def _track(self, t_from: int, t_to: int) -> MotionTrack | None:
         """The motion of O3d from the buffered wheel speeds and IMU (eqs. 15–21); they must cover ``[t_from, t_to]``."""
@@ -222,23 +237,26 @@ class FrameAssembler:
                             imu_smoothing_s=m.imu_smoothing_s)
 
     def _assemble(self, sw: Sweep) -> AssembledFrame | None:
-        parts, scans = self._take(sw)
+        parts = self._take(sw)
         t_asm = self._buffer_s
         self._buffer_s = 0.0
         if not parts:
             return None
         t1 = time.perf_counter()
-        ranges = np.concatenate([p[0] for p in parts])  # float32, as in the message
-        tb = np.concatenate([p[2] for p in parts])
-        inten = np.concatenate([p[3] for p in parts]).astype(np.float32)
-        tables = {gid: table for gid, table in self._dirs.values()}
-        if len({p[4] for p in parts}) == 1:
-            beam = np.concatenate([p[1] for p in parts])
-            table = tables[parts[0][4]]
-            dirs = tuple(np.ascontiguousarray(table[:, j], dtype=np.float32)[beam] for j in range(3))
-        else:  # scans of different geometries in one sweep
-            d = np.concatenate([tables[p[4]][p[1]] for p in parts]).astype(np.float32)
-            dirs = (d[:, 0].copy(), d[:, 1].copy(), d[:, 2].copy())
+        groups: dict[int, list[tuple]] = {}
+        for part in parts:
+            groups.setdefault(part[4], []).append(part)
+        pieces = [self._beams(g, sw) for g in groups.values()]
+        if len(pieces) == 1:
+            ranges, tb, inten, dirs, scans = pieces[0]
+        else:  # scans of different geometries in one sweep: merge in time order
+            tb = np.concatenate([q[1] for q in pieces])
+            order = np.argsort(tb, kind="stable")
+            tb = tb[order]
+            ranges = np.concatenate([q[0] for q in pieces])[order]
+            inten = np.concatenate([q[2] for q in pieces])[order]
+            dirs = tuple(np.concatenate([q[3][j] for q in pieces])[order] for j in range(3))
+            scans = sum(q[4] for q in pieces)
         enc_t, enc = self._enc.arrays()
         sync = servo_angle_at(tb, enc_t, enc[:, 0], max_gap_ns=self.max_gap_ns, offset_ns=self.offset_ns)
         dropped = int((~sync.valid).sum())  # eq. 14 has no bracket (encoder gap, outside its span): not guessed

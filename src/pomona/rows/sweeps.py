@@ -53,6 +53,11 @@ class SweepDetector:
         self._low: tuple[float, int, int] | None = None  # before the direction is known: the running minimum
         self._high: tuple[float, int, int] | None = None  # … and maximum
 
+    @property
+    def current_start_ns(self) -> int | None:
+        """Encoder stamp where the sweep in progress began (None before any sample): no frame needs beams before it."""
+        return None if self._start is None else int(self._start[0])
+
     @staticmethod
     def _run(ext: tuple[float, int, int] | None, t: int, th: float, better) -> tuple[float, int, int]:
         """Update an extreme ``(value, first stamp, last stamp)`` with one sample."""
