@@ -224,10 +224,9 @@ def run(frames, mount, cfg, *, keep: bool):
         raw = {}
         for side in ("left", "right"):
             inl = cloud(r, f"{side}_trunk")
-            raw[side] = tls_line(inl[:, :2]) if len(inl) >= cfg.ransac.min_inliers else None
-            used = getattr(r, side)
-            if used is not None:  # the raw fit *is* the pipeline's line when kept
-                assert raw[side] is not None and abs(raw[side].k - used.k) < 1e-9 and abs(raw[side].b - used.b) < 1e-9
+            used = getattr(r, side)  # kept by the pipeline: its own line; dropped: the fit to that side's inliers
+            raw[side] = used if used is not None else (tls_line(inl[:, :2]) if len(inl) >= cfg.ransac.min_inliers
+                                                       else None)
         if not keep:
             r.clouds = {}
         out.append((r, raw))

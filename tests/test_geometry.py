@@ -467,3 +467,12 @@ def test_rect_distance_is_signed_and_hand_computable():
 
     d = rect_distance(np.array([[3.0, 0.0], [4.0, 4.5], [1.0, 0.2], [0.0, 0.0], [0.9, 0.0]]), 1.0, 0.5)
     np.testing.assert_allclose(d, [2.0, 5.0, 0.0, -0.5, -0.1])
+
+
+def test_rot_x_is_right_handed_and_broadcasts():
+    from pomona.geometry import rot_x
+
+    np.testing.assert_allclose(rot_x(np.pi / 2) @ [0.0, 1.0, 0.0], [0.0, 0.0, 1.0], atol=1e-12)
+    r = rot_x(np.array([0.0, 0.3, -1.2]))
+    assert r.shape == (3, 3, 3)
+    np.testing.assert_allclose(np.einsum("nij,nkj->nik", r, r), np.tile(np.eye(3), (3, 1, 1)), atol=1e-12)

@@ -88,6 +88,17 @@ def quat_from_euler(roll: float, pitch: float, yaw: float) -> np.ndarray:
     return Rotation.from_euler("ZYX", [yaw, pitch, roll]).as_quat()
 
 
+def rot_x(theta: np.ndarray | float) -> np.ndarray:
+    """Right-handed rotation(s) about ``+x`` by ``theta`` (rad): ``(3, 3)``, or ``(…, 3, 3)`` for an array.
+
+    The roll of seed 004's rolling lidar (its eq. 13).
+    """
+    th = np.asarray(theta, float)
+    c, s = np.cos(th), np.sin(th)
+    one, zero = np.ones_like(th), np.zeros_like(th)
+    return np.stack((np.stack((one, zero, zero), -1), np.stack((zero, c, -s), -1), np.stack((zero, s, c), -1)), -2)
+
+
 def quat_to_yaw(q: np.ndarray) -> np.ndarray:
     """Yaw (ZYX Euler) of quaternion(s) ``(x, y, z, w)``."""
     x, y, z, w = np.moveaxis(np.asarray(q, float), -1, 0)

@@ -52,17 +52,31 @@ def test_two_sweeps_two_lines_close_to_the_truth(rows_bag, rows_cfg):
     np.testing.assert_allclose([(r.stamp_ns - t0) * 1e-9 for r in run.results], [8.0, 16.0], atol=0.05)
 
 
-def test_motion_compensation_and_calibration_matter(rows_bag, rows_cfg, frames):
-    """A frame's trunk points scatter more without deskew: the row line's inliers are fewer."""
+def test_motion_compensation_matters(rows_bag, rows_cfg, frames):
+    """A frame's trunk points scatter more without deskew: the row lines' inliers are fewer."""
     fr, _ = frames
     full = NavLineEstimator(rows_cfg).update(fr[1])
     cfg_raw = rows_cfg.model_copy(update={"motion": rows_cfg.motion.model_copy(update={"enabled": False})})
     with open_recording(rows_bag) as rec:
         raw, _ = assemble(rec, cfg_raw)
-    assert not raw[1].deskewed and fr[1].deskewed and raw[1].track is None
+    assert not raw[1].deskewed and fr[1].deskewed
+    assert raw[1].track is not None  # the wheels still move the predicted centre line (eq. 23)
     # without deskew the 4 m driven in the sweep smears each trunk along x: fewer points are vertical trunks
     no = NavLineEstimator(cfg_raw).update(raw[1])
     assert full.counts["left_inliers"] + full.counts["right_inliers"] > no.counts["left_inliers"] + no.counts["right_inliers"]
+
+
+def test_calibration_matters(rows_bag, rows_cfg):
+    """Zero extrinsics instead of the assembly error's: the lines are worse (BENCHMARKS: 46 vs 8 mm)."""
+    def mean_error(cfg):
+        run = run_recording(rows_bag, cfg)
+        ev = evaluate_lines([r.stamp_ns for r in run.results], [r.line.k for r in run.results],
+                            [r.line.b for r in run.results], rows_bag)
+        return float(ev.distance_m.mean())
+
+    zero = rows_cfg.model_copy(update={"assembly": rows_cfg.assembly.model_copy(
+        update={"extrinsic_rpy_deg": (0.0, 0.0, 0.0), "extrinsic_xyz": (0.0, 0.0, 0.0)})})
+    assert mean_error(zero) > mean_error(rows_cfg) + 0.01
 
 
 def test_one_row_hidden_falls_back_to_the_other_row(frames, rows_cfg):
@@ -207,3 +221,25 @@ def test_a_row_line_across_the_prediction_is_not_kept(frames, rows_cfg):
     est = NavLineEstimator(cfg)
     res = est.update(turned)  # the prediction is the robot's x axis; the rows now run at 60° to it
     assert res.left is None and res.right is None and res.status == "predicted" and est.last is None
+
+
+def test_outer_rows_fallback_is_one_and_a_half_spacings(frames, rows_cfg):
+    fr, _ = frames
+    f = fr[0]
+    keep = f.points[:, 1] > -0.5
+    hidden = replace(f, points=f.points[keep], beam_ns=f.beam_ns[keep], intensity=f.intensity[keep])
+    outer = rows_cfg.model_copy(update={"split": rows_cfg.split.model_copy(update={"outer_rows": True})})
+    res = NavLineEstimator(outer).update(hidden)
+    assert res.status == "left-only" and res.left.b == pytest.approx(6.0, abs=0.15)  # the row beyond, at +6 m
+    assert res.line.b == pytest.approx(res.left.b - 6.0 * np.hypot(1.0, res.left.k), abs=1e-9)
+    assert abs(res.line.b) < 0.15
+
+
+def test_rows_across_the_robot_are_a_headland_turn(frames, rows_cfg):
+    from pomona.rows.lines import Line
+
+    fr, _ = frames
+    est = NavLineEstimator(rows_cfg)
+    est.last, est.last_ns, est._moved_ns = Line(np.tan(np.radians(70)), 0.0), fr[1].stamp_ns, fr[1].stamp_ns
+    res = est.update(fr[1])
+    assert res.status == "turning" and res.line is None and est.last.k == pytest.approx(np.tan(np.radians(70)))

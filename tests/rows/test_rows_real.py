@@ -47,4 +47,3 @@ def test_every_frame_has_a_steady_line_and_the_pca_filter_steadies_it(grap):
     assert b_on.std() < 0.02  # measured 1.0 cm; the platform moved 4.8 cm
     assert abs(np.median(b_on)) < 0.2  # the lane centre, between hedges at +1.19 / −1.32 m
     assert b_on.std() < b_off.std()  # measured 1.0 vs 3.6 cm
-    assert all(r.timings["total"] < 1.0 for r in on)

@@ -163,10 +163,10 @@ app.add_typer(_trunks_app, name="trunks")
 from pomona.cli.follow import app as _follow_app  # noqa: E402
 
 app.add_typer(_follow_app, name="follow")
+from pomona.cli.rows import app as _rows_app  # noqa: E402
+
+app.add_typer(_rows_app, name="rows")
 
 
 if __name__ == "__main__":  # pragma: no cover
     sys.exit(main())
-from pomona.cli.rows import app as _rows_app  # noqa: E402
-
-app.add_typer(_rows_app, name="rows")

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pomona.geometry import quat_from_euler, quat_to_matrix
+from pomona.geometry import quat_from_euler, quat_to_matrix, rot_x  # noqa: F401 (rot_x re-exported)
 
 
 @dataclass(frozen=True)
@@ -53,14 +53,6 @@ def beam_points(ranges: np.ndarray, angles: np.ndarray) -> np.ndarray:
     a = np.asarray(angles, dtype=np.float64)
     r, a = np.broadcast_arrays(r, a)
     return np.stack((r * np.cos(a), r * np.sin(a), np.zeros_like(r)), axis=-1)
-
-
-def rot_x(theta: np.ndarray) -> np.ndarray:
-    """``R_x(θ)`` for an array of angles: ``(…, 3, 3)``, right-handed about +x (eq. 13)."""
-    t = np.asarray(theta, dtype=np.float64)
-    c, s = np.cos(t), np.sin(t)
-    one, zero = np.ones_like(t), np.zeros_like(t)
-    return np.stack((np.stack((one, zero, zero), -1), np.stack((zero, c, -s), -1), np.stack((zero, s, c), -1)), -2)
 
 
 def roll_points(points_laser: np.ndarray, theta: np.ndarray, extrinsics: Extrinsics = Extrinsics()) -> np.ndarray:

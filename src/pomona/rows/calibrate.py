@@ -293,9 +293,11 @@ class _Half:
         self.G_mean: np.ndarray | None = None
 
     def project(self, e: Extrinsics) -> np.ndarray:
+        """This half's points in O3d with extrinsics ``e`` (eq. 13)."""
         return roll_points(self.laser, self.theta, e)
 
     def planes(self, e: Extrinsics, k: int) -> _Planes:
+        """Local planes of this half's points with ``e`` (the ``k`` neighbours are fixed at the first call)."""
         points = self.project(e)
         if self.idx is None:
             k = min(k, len(points))

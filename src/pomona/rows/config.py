@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from pydantic import Field
+from pydantic import Field, model_validator
 
 from pomona.config import ConfigModel
 from pomona.rows.ground import GroundConfig
@@ -21,12 +21,21 @@ class AssemblyConfig(ConfigModel):
                                         "(deg); None: 80 % of the angle range the encoder covers in the recording")
     max_range: float = Field(25.0, gt=0, description="drop returns beyond (m): the Lakibeam1's ρ")
     min_range: float = Field(0.1, ge=0, description="drop returns nearer than this (m)")
+    max_buffer_s: float = Field(30.0, gt=0, description="live: scans and motion samples kept while no sweep "
+                                "completes (a stalled servo, a lost stream); older ones are dropped with a note")
+
+    @model_validator(mode="after")
+    def _check(self) -> AssemblyConfig:
+        if self.min_range >= self.max_range:
+            raise ValueError(f"min_range {self.min_range:g} must be below max_range {self.max_range:g}")
+        return self
 
 
 class MotionConfig(ConfigModel):
     """Motion compensation (seed 004 §2.4, eqs. 15–22)."""
 
-    enabled: bool = Field(True, description="False: no deskew (the seed's Fig. 16a comparison)")
+    enabled: bool = Field(True, description="False: no deskew (the seed's Fig. 16a comparison); the wheels, when "
+                          "present, still move the predicted centre line (eq. 23)")
     wheel_radius: float = Field(0.1, gt=0, description="wheel radius (m): /wheels carry rad/s")
     track_width: float = Field(0.66, gt=0, description="d in eq. 16 (m)")
     use_imu: bool = Field(True, description="False: planar dead reckoning from the wheels only")
@@ -45,6 +54,12 @@ class SplitConfig(ConfigModel):
                                 "verticality filter: the top of the seed's 0.85 m trunk region seen from the lidar "
                                 "0.489 m up (§2.2.1). Not in the seed's pipeline (null: keep all); it halves the PCA's "
                                 "work and keeps canopy out of RANSAC (BENCHMARKS.md)")
+    @model_validator(mode="after")
+    def _check(self) -> SplitConfig:
+        if self.x_min >= self.x_max:
+            raise ValueError(f"x_min {self.x_min:g} must be below x_max {self.x_max:g}")
+        return self
+
     initial_k: float = Field(0.0, description="first frame's predicted centre line: slope (robot starts along the row)")
     initial_b: float = Field(0.0, description="first frame's predicted centre line: intercept (m)")
     row_spacing: float = Field(4.0, gt=0, description="distance between rows (m), seed 004 §2.2.1: 4 m. One row missing: the "

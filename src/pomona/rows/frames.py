@@ -63,12 +63,14 @@ class _Series:
         self._pend_v: list[np.ndarray] = []
 
     def add(self, t, v) -> None:
+        """Append samples (any order; sorted and de-duplicated on the next read)."""
         t = np.atleast_1d(np.asarray(t, np.int64))
         v = np.asarray(v, np.float64).reshape(t.size, -1)
         self._pend_t.append(t)
         self._pend_v.append(v)
 
     def arrays(self) -> tuple[np.ndarray, np.ndarray]:
+        """Stamps (increasing, unique: the first of equal stamps wins) and values."""
         if self._pend_t:
             t = np.concatenate([self.t, *self._pend_t])
             v = np.vstack([self.v, *self._pend_v])
@@ -80,6 +82,7 @@ class _Series:
         return self.t, self.v
 
     def forget_before(self, t_ns: int) -> None:
+        """Drop samples before ``t_ns`` (keeping the one just before, for brackets)."""
         t, v = self.arrays()
         k = max(0, int(np.searchsorted(t, t_ns)) - 1)  # keep one sample before, for brackets
         self.t, self.v = t[k:], v[k:]
@@ -107,9 +110,10 @@ class FrameAssembler:
         self._wheels = _Series(4)
         self._imu = _Series(4)
         self._use_imu = cfg.motion.use_imu
-        self._parts: list[tuple] = []  # per scan: ranges, beam index, stamps, intensity, geometry id
-        self._dirs: dict[tuple, tuple[int, np.ndarray]] = {}
-        self._offsets: dict[tuple, np.ndarray] = {}
+        self._parts: list[tuple] = []  # per scan: first/last beam stamp, ranges, intensities, geometry id, lo, hi
+        self._dirs: dict[tuple, tuple[int, np.ndarray, np.ndarray]] = {}  # geometry → (id, beam directions, offsets)
+        self.max_buffer_ns = int(round(a.max_buffer_s * 1e9))
+        self.stats = {"beams": 0, "invalid_range": 0, "no_encoder": 0, "skipped_sweeps": 0}
         self._buffer_s = 0.0
         self._index = 0
         self._prev_end: int | None = None
@@ -132,6 +136,20 @@ class FrameAssembler:
         """IMU orientations ``(N, 4)`` (x, y, z, w)."""
         if self._use_imu:
             self._imu.add(t_ns, quats)
+
+    def _note(self, text: str) -> None:
+        if text not in self.notes:
+            self.notes.append(text)
+
+    def _cap(self, newest_ns: int) -> None:
+        """Live without sweeps (a stalled servo, a lost stream): keep at most ``assembly.max_buffer_s`` of data."""
+        limit = newest_ns - self.max_buffer_ns
+        if self._parts and self._parts[0][1] < limit:
+            self._parts = [p for p in self._parts if p[1] >= limit]
+            self._note(f"no roll sweep completed for {self.cfg.assembly.max_buffer_s:g} s: older scans dropped")
+        if self._prev_end is None or self._prev_end < limit:
+            for series in (self._enc, self._wheels, self._imu):
+                series.forget_before(limit)
 
     def _confirm(self, sw: Sweep) -> None:
         self.sweeps.append(Sweep(sw.start_ns - self.offset_ns, sw.end_ns - self.offset_ns, sw.theta_start, sw.theta_end))
@@ -157,22 +175,38 @@ class FrameAssembler:
         since = self.detector.current_start_ns
         if not self.sweeps and since is not None and self._parts[0][1] < since - self.offset_ns:
             self._parts = [p for p in self._parts if p[1] >= since - self.offset_ns]  # before any frame to come
+        self._cap(t1)
         self._buffer_s += time.perf_counter() - t_start
         return out + self._emit_ready(t1 + 1)
 
     def finish(self) -> list[AssembledFrame]:
-        """The stream ended: close the last stretch if it is a sweep (``SweepDetector.finish``) and emit it."""
+        """The stream ended: close the last stretch if it is a sweep (``SweepDetector.finish``) and emit every sweep
+        left, with the scans and motion there are (no more will come)."""
         for sw in self.detector.finish():
             self._confirm(sw)
-        last = max((p[1] for p in self._parts), default=None)
-        return self._emit_ready(last + 1) if last is not None else []
+        return self._emit_ready(None)
 
     # ------------------------------------------------------------------ assembly
-    def _emit_ready(self, scans_until_ns: int) -> list[AssembledFrame]:
-        """Emit every confirmed sweep whose end the scans have passed."""
+    def _motion_ready(self, end_ns: int) -> bool:
+        """Whether the wheel speeds (and IMU, once it has spoken) reach ``end_ns``: a lagging stream is waited for."""
+        wt, _ = self._wheels.arrays()
+        if wt.size == 0:
+            return not self.cfg.motion.enabled  # no wheels at all: fine only without motion compensation
+        if wt[-1] < end_ns - 50_000_000:
+            return False
+        it, _ = self._imu.arrays()
+        return it.size == 0 or it[-1] >= end_ns - 50_000_000
+
+    def _emit_ready(self, scans_until_ns: int | None) -> list[AssembledFrame]:
+        """Emit every confirmed sweep whose end the scans have passed and the motion streams have reached
+        (``None``: the stream ended, emit all)."""
         out = []
-        while self.sweeps and self.sweeps[0].end_ns <= scans_until_ns:
-            frame = self._assemble(self.sweeps.pop(0))
+        while self.sweeps:
+            sw = self.sweeps[0]
+            if scans_until_ns is not None and (sw.end_ns > scans_until_ns or not self._motion_ready(sw.end_ns)):
+                break
+            self.sweeps.pop(0)
+            frame = self._assemble(sw)
             if frame is not None:
                 out.append(frame)
         return out
@@ -202,11 +236,14 @@ class FrameAssembler:
         starts = np.array([p[0] for p in parts], np.int64)
         lo = np.array([p[5] for p in parts], np.float32)[:, None]
         hi = np.array([p[6] for p in parts], np.float32)[:, None]
-        with np.errstate(invalid="ignore"):
-            ok = (rng > lo) & (rng < hi)  # NaN and inf compare false
+        inside = np.ones(rng.shape, bool)
         for row in {0, len(parts) - 1}:  # only the boundary scans can have beams outside the sweep
             t = starts[row] + offs
-            ok[row] &= (t >= sw.start_ns) & (t < sw.end_ns)
+            inside[row] = (t >= sw.start_ns) & (t < sw.end_ns)
+        with np.errstate(invalid="ignore"):
+            ok = inside & (rng > lo) & (rng < hi)  # NaN, inf, 0 and out-of-range beams are masked here
+        self.stats["beams"] += int(inside.sum())
+        self.stats["invalid_range"] += int(inside.sum() - ok.sum())
         rows, beam = np.nonzero(ok)
         idx = rows * n + beam
         inten = np.zeros(idx.size, np.float32)
@@ -217,20 +254,26 @@ class FrameAssembler:
         return rng.ravel()[idx], starts[rows] + offs[beam], inten, dirs, scans
 
     def _track(self, t_from: int, t_to: int) -> MotionTrack | None:
-        """The motion of O3d from the buffered wheel speeds and IMU (eqs. 15–21); they must cover ``[t_from, t_to]``."""
-        if not self.cfg.motion.enabled:
-            return None
+        """The motion of O3d over ``[t_from, t_to]`` from the buffered wheel speeds and IMU (eqs. 15–21).
+
+        None when there are no wheel speeds (allowed only with ``motion.enabled=false``)
+        or they do not cover the span (then the sweep is skipped with a note).
+        """
         wt, wv = self._wheels.arrays()
         if wt.size < 2:
-            raise InputError("no wheel speeds: cannot compensate the motion (set motion.enabled=false to assemble "
-                             "without it)")
+            if self.cfg.motion.enabled:
+                raise InputError("no wheel speeds: cannot compensate the motion (set motion.enabled=false to "
+                                 "assemble without it)")
+            return None
         if wt[0] > t_from + 50_000_000 or wt[-1] < t_to - 50_000_000:
-            raise InputError(f"the wheel speeds cover {wt[0]}…{wt[-1]} ns, not the sweep {t_from}…{t_to} ns: "
-                             "cannot compensate the motion")
+            return None
+        lo = max(0, int(np.searchsorted(wt, t_from - 100_000_000)) - 1)
+        hi = min(wt.size, int(np.searchsorted(wt, t_to + 100_000_000)) + 1)
+        wt, wv = wt[lo:hi], wv[lo:hi]
         it, iq = self._imu.arrays()
-        use_imu = it.size >= 2
-        if self._use_imu and not use_imu and "planar" not in " ".join(self.notes):
-            self.notes.append("no IMU orientations: planar motion compensation (yaw from the wheels only)")
+        use_imu = it.size >= 2 and it[0] <= wt[0] + 50_000_000 and it[-1] >= wt[-1] - 50_000_000
+        if self._use_imu and not use_imu:
+            self._note("no IMU orientations over a sweep: planar motion compensation (yaw from the wheels only)")
         m = self.cfg.motion
         return motion_track(wt, wv, wheel_radius=m.wheel_radius, track_width=m.track_width, lever_arm=self.lever_arm,
                             imu_stamps_ns=it if use_imu else None, imu_quats=iq if use_imu else None,
@@ -260,6 +303,7 @@ class FrameAssembler:
         enc_t, enc = self._enc.arrays()
         sync = servo_angle_at(tb, enc_t, enc[:, 0], max_gap_ns=self.max_gap_ns, offset_ns=self.offset_ns)
         dropped = int((~sync.valid).sum())  # eq. 14 has no bracket (encoder gap, outside its span): not guessed
+        self.stats["no_encoder"] += dropped
         v = sync.valid
         if not v.all():
             ranges, tb, inten = ranges[v], tb[v], inten[v]
@@ -268,13 +312,15 @@ class FrameAssembler:
         t_asm += time.perf_counter() - t1
         timings = {"assemble": t_asm}
         if pts.shape[0] == 0:
-            self._forget(sw.end_ns - _MARGIN_NS)
-            self._prev_end = sw.end_ns
-            return None
+            return None  # nothing to assemble; the next frame's motion still starts at the last frame's end
         t0 = time.perf_counter()
         need = int(tb[0]) if self._prev_end is None else min(int(tb[0]), self._prev_end)
         track = self._track(need, sw.end_ns)  # covers this sweep's beams and the previous frame's end (eq. 23)
-        deskewed = track is not None
+        if track is None and self.cfg.motion.enabled:
+            self.stats["skipped_sweeps"] += 1
+            self._note("a sweep outside the wheel speeds' span was skipped (its motion cannot be compensated)")
+            return None
+        deskewed = self.cfg.motion.enabled
         if deskewed:
             pts = deskew(pts, tb, sw.end_ns, track)
             timings["deskew"] = time.perf_counter() - t0
@@ -288,4 +334,4 @@ class FrameAssembler:
         """Drop motion samples older than needed by the next frame (its prediction starts at this frame's end)."""
         for series in (self._wheels, self._imu):
             series.forget_before(t_ns)
-        self._enc.forget_before(t_ns)
+        self._enc.forget_before(t_ns + self.offset_ns)  # encoder stamps are on the encoder's clock

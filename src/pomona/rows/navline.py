@@ -12,7 +12,8 @@ Patchwork++'s own). Fallbacks, each reported in :attr:`FrameResult.status`:
 * ``left-only`` / ``right-only`` — one row hidden or missing, or the two row lines are
   more than ``split.max_divergence_deg`` from parallel (the side with fewer RANSAC
   inliers is dropped): the centre line is the
-  found row's line shifted by half ``split.row_spacing`` towards the robot's
+  found row's line shifted by half ``split.row_spacing`` (1.5 spacings with
+  ``split.outer_rows``) towards the robot's
   side of it;
 * re-anchoring (``split.reanchor``, not in the seed): when the predicted centre line
   is more than half a row spacing from the robot — it has U-turned into the next alley,
@@ -132,7 +133,6 @@ class NavLineEstimator:
         tm["ground"] = t2 - t1
         pred = self.predict(frame.stamp_ns, frame.track)
         if abs(np.degrees(pred.angle)) > s.max_row_angle_deg:
-            tm["ground"] = t2 - t1
             tm["total"] = time.perf_counter() - t0 + sum(frame.timings.values())
             counts = {"points": int(p.shape[0]), "kept": int(pts.shape[0]), "ground": int(ground.sum())}
             self._advance(frame.stamp_ns, frame.track, None)
@@ -142,7 +142,8 @@ class NavLineEstimator:
         t3 = time.perf_counter()
         tm["split"] = t3 - t2
         sides: dict[str, Line | None] = {}
-        counts = {"points": int(p.shape[0]), "kept": int(pts.shape[0]), "ground": int(ground.sum())}
+        counts = {"points": int(p.shape[0]), "kept": int(pts.shape[0]), "ground": int(ground.sum()),
+                  "dropped_beams": int(frame.dropped_beams)}
         clouds: dict[str, np.ndarray] = {}
         tv = tr = 0.0
         for name, mask in (("left", lmask), ("right", rmask)):
@@ -173,7 +174,7 @@ class NavLineEstimator:
                 right = None
             else:
                 left = None
-        half = 0.5 * s.row_spacing
+        half = (1.5 if s.outer_rows else 0.5) * s.row_spacing  # outer rows lie 1.5 spacings from the centre line
         if left is not None and right is not None:
             line, status = mid_line(left, right), "both"
         elif left is not None:

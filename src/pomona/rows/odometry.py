@@ -76,7 +76,15 @@ class MotionTrack:
         return quat_to_matrix(q), trans
 
     def relative(self, t_from_ns: int, t_to_ns: int) -> tuple[np.ndarray, np.ndarray]:
-        """``(R, T)`` mapping points in ``O3d`` at ``t_from`` into ``O3d`` at ``t_to``: ``p_to = R p_from + T``."""
+        """``(R, T)`` mapping points in ``O3d`` at ``t_from`` into ``O3d`` at ``t_to``: ``p_to = R p_from + T``.
+
+        Both times must lie within the track (50 ms of slack): a clamped pose would
+        silently lose the motion beyond it.
+        """
+        lo, hi = self.span_ns
+        for t in (t_from_ns, t_to_ns):
+            if t < lo - 50_000_000 or t > hi + 50_000_000:
+                raise InputError(f"time {t} ns is outside the motion track ({lo}…{hi} ns)")
         r, tr = self.pose_at(np.array([t_from_ns, t_to_ns]))
         rot = r[1].T @ r[0]
         return rot, r[1].T @ (tr[0] - tr[1])

@@ -41,7 +41,8 @@ def prepare(rec, cfg: RowsConfig) -> tuple[RollingStreams, FrameAssembler]:
     asm = FrameAssembler(cfg, lever_arm=streams.lever_arm)
     if cfg.assembly.min_sweep_deg is None:  # a recording: its whole encoder stream says how far the servo rolls
         asm.detector.min_span = max(0.8 * span, np.radians(5.0))
-    asm.add_wheels(streams.wheel_t, streams.wheel_speed)
+    if streams.wheel_t.size:
+        asm.add_wheels(streams.wheel_t, streams.wheel_speed)
     if streams.imu_t is not None:
         asm.add_imu(streams.imu_t, streams.imu_q)
     asm.add_encoder(streams.enc_t, streams.enc_theta)
@@ -80,7 +81,11 @@ def run_recording(path: str | Path, cfg: RowsConfig | None = None, *, keep_cloud
         run.sweeps = asm.sweeps_seen
         run.notes += [n for n in asm.notes if n not in run.notes]
     if not run.results:
-        raise InputError(f"no complete roll sweep in the scans ({run.sweeps} sweeps in the encoder stream)", path=path)
+        st = asm.stats
+        raise InputError(f"no frame assembled: {run.sweeps} roll sweeps in the encoder stream; of {st['beams']:,} beams "
+                         f"inside them {st['invalid_range']:,} had no valid range (assembly.min_range/max_range) and "
+                         f"{st['no_encoder']:,} no encoder sample near them (assembly.max_encoder_gap_s, "
+                         f"encoder_offset_s); {st['skipped_sweeps']} sweeps lay outside the wheel speeds", path=path)
     return run
 
 
@@ -107,8 +112,13 @@ def read_navlines(path: str | Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]
         rows = []
         for i, row in enumerate(r, start=2):
             try:
-                rows.append((int(row[0]), float(row[1]), float(row[2])))
+                st, k, b = int(row[0]), float(row[1]), float(row[2])
             except (ValueError, IndexError):
                 raise InputError(f"line {i}: not stamp_ns,k,b: {row}", path=path) from None
+            if not (np.isfinite(k) and np.isfinite(b)):
+                raise InputError(f"line {i}: k and b must be finite, got {row[1]}, {row[2]}", path=path)
+            if rows and st <= rows[-1][0]:
+                raise InputError(f"line {i}: stamp {st} does not follow {rows[-1][0]} (stamps must increase)", path=path)
+            rows.append((st, k, b))
     a = np.array(rows, dtype=object).reshape(-1, 3)
     return a[:, 0].astype(np.int64), a[:, 1].astype(float), a[:, 2].astype(float)

@@ -82,6 +82,8 @@ def fit_row_line(xy: np.ndarray, cfg: RansacConfig | None = None) -> RansacResul
         inl = np.abs((xy - centre) @ nrm) < cfg.d_threshold
         if inl.sum() >= 2:
             centre, direction = _tls(xy[inl])
+            nrm = np.array([-direction[1], direction[0]])
+            inl = np.abs((xy - centre) @ nrm) < cfg.d_threshold  # the inliers of the line returned
         p0, dv = centre, direction
     else:
         p0, dv = p1[best], d[best] / length[best]

@@ -76,7 +76,11 @@ def read_streams(rec, cfg: RowsConfig) -> RollingStreams:
     """Encoder, wheels, IMU and lever arm of the open recording ``rec``."""
     notes: list[str] = []
     enc_t, enc = _joint_series(rec, cfg.servo_topic, (cfg.servo_joint,), "position")
-    wheel_t, wheels = _joint_series(rec, cfg.wheels_topic, WHEEL_ORDER, "velocity")
+    if cfg.motion.enabled or cfg.wheels_topic.lstrip("/") in {n.lstrip("/") for n in rec.topic_names}:
+        wheel_t, wheels = _joint_series(rec, cfg.wheels_topic, WHEEL_ORDER, "velocity")
+    else:  # no motion compensation asked for and no wheels: the prediction of eq. 23 stands still
+        wheel_t, wheels = np.zeros(0, np.int64), np.zeros((0, 4))
+        notes.append(f"no {cfg.wheels_topic}: without motion the centre line is predicted where the last one was")
     imu_t = imu_q = None
     if cfg.motion.use_imu:
         if cfg.imu_topic in rec.topic_names or cfg.imu_topic.lstrip("/") in {n.lstrip("/") for n in rec.topic_names}:

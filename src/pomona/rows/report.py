@@ -54,12 +54,14 @@ class Evaluation:
         s = self.summary()
         if not s["frames_all"]:
             return ["no frame has both a line and a truth"]
-        out = [f"frames compared: {s['frames']} in the row ({s['frames_all']} in all)"]
+        out = [f"frames compared: {s['frames']} in the row ({s['frames_all']} in all; frames outside the truth's "
+               f"time span: {int(np.count_nonzero(~np.isfinite(self.true_k)))})"]
         for tag, what in (("", "in the row"), ("all_", "all frames")):
             if f"{tag}mean_angle_error_deg" in s:
                 out.append(f"{what}: angle error mean {s[tag + 'mean_angle_error_deg']:.3f}°, max "
                            f"{s[tag + 'max_angle_error_deg']:.3f}°; distance error mean "
-                           f"{s[tag + 'mean_distance_error_m'] * 1000:.1f} mm, max {s[tag + 'max_distance_error_m'] * 1000:.1f} mm")
+                           f"{s[tag + 'mean_distance_error_m'] * 1000:.4g} mm, max "
+                           f"{s[tag + 'max_distance_error_m'] * 1000:.4g} mm")
         return out
 
 
@@ -73,6 +75,9 @@ def evaluate_lines(stamps_ns, k, b, truth_path: str | Path, *, outer: bool = Fal
     st = np.asarray(stamps_ns, np.int64)
     lo, hi = truth.pose_t[0], truth.pose_t[-1]
     inside = (st >= lo) & (st <= hi)
+    if st.size and not inside.any():
+        raise InputError(f"none of the {st.size} stamps ({st[0]}…{st[-1]} ns) lies within the truth's time span "
+                         f"({lo}…{hi} ns): lines of another recording?", path=truth_path)
     tk, tb, in_row = np.full(st.size, np.nan), np.full(st.size, np.nan), np.zeros(st.size, bool)
     if inside.any():
         tl = true_navlines(truth, st[inside], outer=outer)
@@ -173,6 +178,10 @@ def run_navline(path: str | Path, cfg: RowsConfig | None = None, *, out: str | P
             writer.abort()
         raise
     outputs: list[Path] = []
+    if figure is not None and "frame" not in picked:  # refuse before writing anything
+        if writer is not None:
+            writer.abort()
+        raise InputError(f"no frame {frame} in the run (frames 0…{len(run.results) - 1})")
     if writer is not None:
         outputs.append(writer.close())
     for r in run.results:
@@ -187,8 +196,6 @@ def run_navline(path: str | Path, cfg: RowsConfig | None = None, *, out: str | P
                                 outer=cfg.split.outer_rows)
     summary = NavlineSummary(run, Path(out), n, ev, outputs)
     if figure is not None:
-        if "frame" not in picked:
-            raise InputError(f"no frame {frame} in the run ({len(run.results)} frames)")
         from pomona.viz.navplot import draw_navline
 
         outputs.append(draw_navline(picked["frame"], figure, evaluation=ev))

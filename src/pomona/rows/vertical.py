@@ -51,7 +51,8 @@ def principal_axes(cov: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
     Closed form (Smith 1961): ``λ = q + 2p·cos(φ + 2πj/3)``; ``v0`` is the largest
     cross product of two rows of ``COV − λ0·I``. Where ``λ0`` is (nearly) repeated the
-    direction is ill-defined and any unit vector in its eigenspace is returned.
+    direction is ill-defined and any unit vector in its eigenspace is returned; where the
+    matrix is zero (all neighbours at one point) the x axis is, so it never passes as vertical.
     """
     a = np.asarray(cov, dtype=np.float64)
     xx, yy, zz = a[:, 0, 0], a[:, 1, 1], a[:, 2, 2]
@@ -77,7 +78,8 @@ def principal_axes(cov: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     best = np.argmax(norms, axis=1)
     v = c[np.arange(c.shape[0]), best]
     nv = np.sqrt(norms[np.arange(c.shape[0]), best])
-    v = np.where(nv[:, None] > 1e-30, v / np.where(nv > 1e-30, nv, 1.0)[:, None], np.array([0.0, 0.0, 1.0]))
+    # a degenerate (zero or isotropic) neighbourhood has no principal axis: call it horizontal, never a trunk
+    v = np.where(nv[:, None] > 1e-30, v / np.where(nv > 1e-30, nv, 1.0)[:, None], np.array([1.0, 0.0, 0.0]))
     return lam, v
 
 

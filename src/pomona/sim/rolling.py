@@ -50,21 +50,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pomona.geometry import quat_from_euler, quat_to_matrix
+from pomona.geometry import quat_from_euler, quat_to_matrix, rot_x  # noqa: F401 (rot_x re-exported)
 from pomona.sim.scenario import RollingConfig
 
 #: ``sensor_msgs/JointState`` name of the servo joint on ``/servo`` and ``/truth/servo``.
 SERVO_JOINT = "lidar_roll"
 #: ``sensor_msgs/JointState`` names on ``/wheels``, in this order.
 WHEEL_NAMES = ("front_left", "rear_left", "front_right", "rear_right")
-
-
-def rot_x(theta: np.ndarray | float) -> np.ndarray:
-    """Right-handed rotation(s) about ``+x`` by ``theta`` (rad): ``(3, 3)``, or ``(N, 3, 3)`` for an array."""
-    th = np.asarray(theta, float)
-    c, s = np.cos(th), np.sin(th)
-    one, zero = np.ones_like(th), np.zeros_like(th)
-    return np.stack((np.stack((one, zero, zero), -1), np.stack((zero, c, -s), -1), np.stack((zero, s, c), -1)), -2)
 
 
 class ServoProfile:

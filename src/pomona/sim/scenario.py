@@ -247,7 +247,8 @@ class RollingConfig(ConfigModel):
     encoder_resolution_deg: float = Field(0.08, ge=0, description="angle quantum (seed Table 1: SM100 0.08°); 0: none")
     extrinsic_rpy_deg: tuple[float, float, float] = Field(
         (0.0, 0.46, -0.45), description="assembly error: rotation R_c (roll, pitch, yaw deg) of laser in the rolled "
-        "servo frame; the defaults misalign two half revolutions by 1.29° / 13.1 mm, as the seed's §3.1.1 before calibration")
+        "servo frame; the defaults (0.64°, 6.5 mm in all) displace a point seen from the two half revolutions by twice that, "
+        "1.29° / 13.1 mm, the seed's §3.1.1 figures before calibration")
     extrinsic_xyz: tuple[float, float, float] = Field(
         (0.0, 0.0041, -0.0051), description="assembly error: translation t_c (m) of laser in the rolled servo frame")
     mount_frame: str = Field("laser_mount", description="O3d: on the roll axis at lidar.xyz, axes of base_link")
