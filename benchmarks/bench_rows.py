@@ -28,7 +28,7 @@ RUNS = {  # name: (scenario, sim overrides, pipeline overrides)
     "U-turn 0.5 m/s": ("rows-uturn", [], []),
     "U-turn 0.2 m/s": ("rows-uturn", ["robot.speed=0.2", "duration=130"], []),
     "wide rows (12 m) 0.5 m/s": ("rows-wide", [], ["split.row_width=12", "split.row_spacing=12"]),
-    "outer rows (seed §3.2.4) 0.5 m/s": ("rows-centre", [], ["split.outer_rows=true", "split.row_spacing=12"]),
+    "outer rows (seed §3.2.4) 0.5 m/s": ("rows-centre", [], ["split.outer_rows=true", "split.row_width=4"]),
 }
 TABLE3 = {  # vertical FoV / resolution: φ and ω (R = ω/f at 30 Hz)
     "30°/2.0°": ["rolling.phi_deg=30", "rolling.omega_deg_s=60"],

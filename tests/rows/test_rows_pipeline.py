@@ -243,3 +243,12 @@ def test_rows_across_the_robot_are_a_headland_turn(frames, rows_cfg):
     est.last, est.last_ns, est._moved_ns = Line(np.tan(np.radians(70)), 0.0), fr[1].stamp_ns, fr[1].stamp_ns
     res = est.update(fr[1])
     assert res.status == "turning" and res.line is None and est.last.k == pytest.approx(np.tan(np.radians(70)))
+
+
+def test_the_ground_band_changes_nothing_the_rows_use(frames, rows_cfg):
+    """Patchwork++ on the band within W_tr + 0.5 m of the predicted line gives the lines of the whole frame."""
+    fr, _ = frames
+    whole = rows_cfg.model_copy(update={"split": rows_cfg.split.model_copy(update={"ground_margin": None})})
+    a, b = NavLineEstimator(rows_cfg).update(fr[0]), NavLineEstimator(whole).update(fr[0])
+    assert a.counts["kept"] < b.counts["kept"]  # the band is smaller
+    assert a.line.b == pytest.approx(b.line.b, abs=0.005) and a.line.k == pytest.approx(b.line.k, abs=0.001)

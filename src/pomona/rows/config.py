@@ -64,6 +64,9 @@ class SplitConfig(ConfigModel):
     initial_b: float = Field(0.0, description="first frame's predicted centre line: intercept (m)")
     row_spacing: float = Field(4.0, gt=0, description="distance between rows (m), seed 004 §2.2.1: 4 m. One row missing: the "
                                "line is the other row's shifted by half this; re-anchoring moves the prediction by whole spacings")
+    ground_margin: float | None = Field(0.5, ge=0, description="only points within W_tr (2·W_tr with outer_rows) + "
+                                        "this of the predicted centre line go to the ground stage (m): the rest "
+                                        "cannot reach the rows; None: Patchwork++ sees the whole frame")
     max_row_angle_deg: float = Field(45.0, gt=0, lt=90, description="predicted rows more than this from the robot's x axis: "
                                      "turning in the headland, no line this frame (y = k·x + b cannot hold rows across the robot)")
     max_divergence_deg: float = Field(3.0, gt=0, description="left and right row lines further from parallel than this: "

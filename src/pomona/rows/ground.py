@@ -14,8 +14,9 @@ are tuned for a car-roof 64-beam lidar (sensor 1.72 m up, nothing closer than
 * ``th_dist`` 0.10 m: weeds up to 0.35 m stand on the ground; 10 cm keeps the plane's
   inliers on the soil so weed tops stay above it and are left to the verticality filter.
 
-The body filter drops points inside the robot's footprint box (``L_R × W_R``, seed
-Fig. 11) around ``O3d``'s projection, before the ground stage.
+The body pass-through (in :meth:`pomona.rows.navline.NavLineEstimator.update`, before
+the ground stage) drops points inside the robot's footprint box (``L_R × W_R``, seed
+Fig. 11) around ``O3d``'s projection; its size is configured here.
 """
 
 from __future__ import annotations
@@ -47,13 +48,6 @@ class GroundConfig(ConfigModel):
     body_length: float = Field(1.1, ge=0, description="L_R: the robot box along x (m), seed Fig. 11 (robot 974 mm)")
     body_width: float = Field(0.9, ge=0, description="W_R: the robot box along y (m), seed Fig. 11 (robot 782 mm)")
     body_offset_x: float = Field(-0.2, description="x of the box centre in O3d (m): the lidar sits forward on the robot")
-
-
-def body_mask(points: np.ndarray, cfg: GroundConfig) -> np.ndarray:
-    """True for points *outside* the robot's box (seed Fig. 11 pass-through filter)."""
-    p = np.asarray(points)
-    inside = (np.abs(p[:, 0] - cfg.body_offset_x) <= cfg.body_length / 2) & (np.abs(p[:, 1]) <= cfg.body_width / 2)
-    return ~inside
 
 
 @contextlib.contextmanager

@@ -36,7 +36,7 @@ import numpy as np
 
 from pomona.rows.config import RowsConfig
 from pomona.rows.frames import AssembledFrame
-from pomona.rows.ground import GroundRemover, body_mask
+from pomona.rows.ground import GroundRemover
 from pomona.rows.lines import Line, mid_line, split_rows
 from pomona.rows.odometry import MotionTrack
 from pomona.rows.ransac import fit_row_line
@@ -122,7 +122,19 @@ class NavLineEstimator:
         t0 = time.perf_counter()
         p = frame.points
         s = cfg.split
-        keep = body_mask(p, cfg.ground) & (p[:, 0] >= s.x_min) & (p[:, 0] <= s.x_max)
+        pred = self.predict(frame.stamp_ns, frame.track)
+        if abs(np.degrees(pred.angle)) > s.max_row_angle_deg:  # headland turn: nothing to fit, no ground to remove
+            tm["total"] = time.perf_counter() - t0 + sum(frame.timings.values())
+            self._advance(frame.stamp_ns, frame.track, None)
+            return FrameResult(frame.index, frame.stamp_ns, None, None, None, pred, "turning",
+                               {"points": int(p.shape[0])}, {**frame.timings, **tm})
+        x, y = np.ascontiguousarray(p[:, 0]), np.ascontiguousarray(p[:, 1])  # one strided read each
+        g = cfg.ground
+        keep = (x >= s.x_min) & (x <= s.x_max)
+        keep &= (np.abs(x - np.float32(g.body_offset_x)) > g.body_length / 2) | (np.abs(y) > g.body_width / 2)  # Fig. 11
+        if s.ground_margin is not None:  # only the band the row split can use goes on to the ground stage
+            reach = (2.0 if s.outer_rows else 1.0) * s.row_width + s.ground_margin
+            keep &= np.abs(y - np.float32(pred.k) * x - np.float32(pred.b)) < np.float32(reach * np.hypot(1.0, pred.k))
         pts, inten = p[keep], frame.intensity[keep]
         t1 = time.perf_counter()
         tm["filter"] = t1 - t0
@@ -131,13 +143,6 @@ class NavLineEstimator:
         obj = pts[above]
         t2 = time.perf_counter()
         tm["ground"] = t2 - t1
-        pred = self.predict(frame.stamp_ns, frame.track)
-        if abs(np.degrees(pred.angle)) > s.max_row_angle_deg:
-            tm["total"] = time.perf_counter() - t0 + sum(frame.timings.values())
-            counts = {"points": int(p.shape[0]), "kept": int(pts.shape[0]), "ground": int(ground.sum())}
-            self._advance(frame.stamp_ns, frame.track, None)
-            return FrameResult(frame.index, frame.stamp_ns, None, None, None, pred, "turning", counts,
-                               {**frame.timings, **tm})
         lmask, rmask = split_rows(obj[:, :2], pred, s.row_width, outer=s.outer_rows)
         t3 = time.perf_counter()
         tm["split"] = t3 - t2
