@@ -25,6 +25,7 @@ RUNS = {  # name: (scenario, sim overrides, pipeline overrides)
     "centre 0.5 m/s": ("rows-centre", [], []),
     "centre 0.2 m/s": ("rows-centre", ["robot.speed=0.2", "duration=60"], []),
     "near row 0.5 m/s": ("rows-near", [], []),
+    "near row 0.2 m/s": ("rows-near", ["robot.speed=0.2", "duration=60"], []),
     "U-turn 0.5 m/s": ("rows-uturn", [], []),
     "U-turn 0.2 m/s": ("rows-uturn", ["robot.speed=0.2", "duration=130"], []),
     "wide rows (12 m) 0.5 m/s": ("rows-wide", [], ["split.row_width=12", "split.row_spacing=12"]),
