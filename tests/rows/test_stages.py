@@ -205,3 +205,17 @@ def test_any_cloud_gives_candidates_and_a_line_or_none_without_crashing(n, sprea
     res = fit_row_line(p[idx, :2])
     if res.line is not None:
         assert np.isfinite(res.line.k) and np.isfinite(res.line.b) and abs(res.line.angle) <= np.radians(60) + 1e-9
+
+
+def test_the_simulator_and_the_pipeline_place_a_beam_alike():
+    """The simulator keeps its own eq. 13 (it must not import the pipeline): the two must agree."""
+    from pomona.sim.rolling import beam_points as sim_points
+    from pomona.sim.rolling import extrinsics as sim_extrinsics
+    from pomona.sim.scenario import RollingConfig
+
+    cfg = RollingConfig()
+    r_c, t_c = sim_extrinsics(cfg)
+    ex = Extrinsics.from_degrees(cfg.extrinsic_rpy_deg, cfg.extrinsic_xyz)
+    rng = np.random.default_rng(9)
+    r, a, th = rng.uniform(0.1, 25, 300), rng.uniform(-2.35, 2.35, 300), rng.uniform(-0.6, 0.6, 300)
+    np.testing.assert_allclose(sim_points(r, a, th, r_c, t_c), scan_to_o3d(r, a, th, ex), atol=1e-12)

@@ -188,7 +188,9 @@ def beam_points(ranges: np.ndarray, angles: np.ndarray, theta: np.ndarray, r_c: 
 
     ``ranges``, ``angles`` (rad) and ``theta`` (rad, one roll angle per beam, or one
     for all) broadcast; the defaults of ``r_c``/``t_c`` are the ideal assembly of the
-    seed's Eq. (13) (``R_c = I``, ``t_c = 0``).
+    seed's Eq. (13) (``R_c = I``, ``t_c = 0``). The simulator keeps its own copy of the
+    formula on purpose (it must not import the pipeline it tests);
+    ``tests/rows/test_stages.py`` checks the two agree.
     """
     r_c = np.eye(3) if r_c is None else np.asarray(r_c, float)
     t_c = np.zeros(3) if t_c is None else np.asarray(t_c, float)
@@ -218,7 +220,11 @@ def wheel_speeds(v: float, w: float, track_width: float, wheel_radius: float,
 
 
 def base_motion_from_wheels(speeds: np.ndarray, track_width: float, wheel_radius: float) -> tuple[float, float]:
-    """Seed 004 Eqs. (15)–(16): ``(v, ω)`` from the four wheel speeds (rad/s, :data:`WHEEL_NAMES` order)."""
+    """Seed 004 Eqs. (15)–(16): ``(v, ω)`` from the four wheel speeds (rad/s, :data:`WHEEL_NAMES` order).
+
+    The simulator's own inverse of its wheel model, for its tests; the pipeline's is
+    :func:`pomona.rows.odometry.body_velocity`.
+    """
     rim = np.asarray(speeds, float) * wheel_radius
     vl, vr = (rim[0] + rim[1]) / 2, (rim[2] + rim[3]) / 2
     return float((vl + vr) / 2), float((vr - vl) / track_width)
