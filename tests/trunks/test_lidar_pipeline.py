@@ -77,8 +77,11 @@ def test_config_rejects_unknown_keys_and_mismatched_slices():
     assert issubclass(TrunkPipelineConfig, ConfigModel)
     with pytest.raises(ValueError):
         TrunkPipelineConfig.model_validate({"hough": {"bogus": 1}})
+    # one slice width: set either and the other follows; set both differently and it is an error
+    assert TrunkPipelineConfig.model_validate({"hough": {"slice_width_m": 0.1}}).hsmm.slice_width_m == 0.1
+    assert TrunkPipelineConfig.model_validate({"hsmm": {"slice_width_m": 0.08}}).hough.slice_width_m == 0.08
     with pytest.raises(ValueError, match="slice_width"):
-        TrunkPipelineConfig.model_validate({"hough": {"slice_width_m": 0.1}})
+        TrunkPipelineConfig.model_validate({"hough": {"slice_width_m": 0.1}, "hsmm": {"slice_width_m": 0.05}})
     assert TrunkPipelineConfig().hsmm.mean_spacing_m == 1.5
     assert TrunkPipelineConfig.model_validate({"hsmm": {"mean_spacing_m": 1.2}}).hsmm.mean_spacing_m == 1.2
 

@@ -80,8 +80,18 @@ class TrunkPipelineConfig(ConfigModel):
         if "end_zone_m" not in self.hsmm.model_fields_set:  # a pass runs on past its row's last trunk
             self.hsmm.end_zone_m = 3.0
             self.hsmm.model_fields_set.discard("end_zone_m")
+        # one slice width (w_s, §3.2.3) for the lidar observation and the HSMM: set either, the other follows
+        h_set = "slice_width_m" in self.hough.model_fields_set
+        s_set = "slice_width_m" in self.hsmm.model_fields_set
+        if h_set and not s_set:
+            self.hsmm.slice_width_m = self.hough.slice_width_m
+            self.hsmm.model_fields_set.discard("slice_width_m")
+        elif s_set and not h_set:
+            self.hough.slice_width_m = self.hsmm.slice_width_m
+            self.hough.model_fields_set.discard("slice_width_m")
         if abs(self.hough.slice_width_m - self.hsmm.slice_width_m) > 1e-12:
-            raise ValueError(f"hough.slice_width_m {self.hough.slice_width_m} != hsmm.slice_width_m {self.hsmm.slice_width_m}")
+            raise ValueError(f"hough.slice_width_m {self.hough.slice_width_m} != hsmm.slice_width_m "
+                             f"{self.hsmm.slice_width_m}: set one of them (the other follows)")
         return self
 
 
