@@ -21,8 +21,9 @@ from scipy.spatial.transform import Rotation
 
 from pomona.errors import InputError
 from pomona.rows.assemble import Extrinsics, beam_points, roll_points, scan_to_o3d
-from pomona.rows.calibrate import (OBSERVABLE, PARAMETERS, CalibrationResult, _direction_pick, _Half, calibrate,
-                                   observability, rigid_misalignment, split_revolution)
+from pomona.rows.calibrate import (OBSERVABLE, PARAMETERS, CalibrationResult, calibrate, observability,
+                                   rigid_misalignment, split_revolution)
+from pomona.rows.halves import _direction_pick, _Half
 from tests.rows.synthetic_room import N_BEAMS, ROLL_RATE, TRUE_EXTRINSICS, roll_scan
 
 ANGLE_TOL_DEG = 0.03

@@ -3,7 +3,8 @@
 * :mod:`~pomona.rows.plan` — the design calculator of §2.2 (eqs. 1–11)
 * :mod:`~pomona.rows.timesync` — the servo angle per beam (eq. 14)
 * :mod:`~pomona.rows.assemble` — 2D → 3D with the lidar-to-servo extrinsics (eqs. 12–13)
-* :mod:`~pomona.rows.calibrate`, :mod:`~pomona.rows.calibrate_run` — the extrinsics from one revolution (§3.1.1)
+* :mod:`~pomona.rows.calibrate`, :mod:`~pomona.rows.halves`, :mod:`~pomona.rows.calibrate_run` — the extrinsics from
+  one revolution (§3.1.1): the loop, the half revolutions' planes and pairs, a recording
 * :mod:`~pomona.rows.sweeps` — roll sweeps (frames) from the encoder's turning points
 * :mod:`~pomona.rows.odometry`, :mod:`~pomona.rows.deskew` — wheels + IMU motion and compensation (eqs. 15–22)
 * :mod:`~pomona.rows.frames` — the streaming assembler: encoder, wheels, IMU, scans in; frames out
