@@ -166,6 +166,11 @@ app.add_typer(_follow_app, name="follow")
 from pomona.cli.rows import app as _rows_app  # noqa: E402
 
 app.add_typer(_rows_app, name="rows")
+from pomona.cli.view import view as _view  # noqa: E402
+app.command("view")(_view)
+from pomona.cli.ros import app as _ros_app  # noqa: E402
+
+app.add_typer(_ros_app, name="ros")
 
 
 if __name__ == "__main__":  # pragma: no cover

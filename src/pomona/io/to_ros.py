@@ -40,6 +40,11 @@ def vector3_msg(v) -> object:
     return _t()["geometry_msgs/msg/Vector3"](x=float(v[0]), y=float(v[1]), z=float(v[2]))
 
 
+def twist_msg(v: float, w: float) -> object:
+    """``geometry_msgs/Twist`` of a planar command: ``v`` forward (m/s), ``w`` about z (rad/s)."""
+    return _t()["geometry_msgs/msg/Twist"](linear=vector3_msg([v, 0.0, 0.0]), angular=vector3_msg([0.0, 0.0, w]))
+
+
 def quaternion_msg(q) -> object:
     """``geometry_msgs/Quaternion`` from ``(x, y, z, w)``."""
     return _t()["geometry_msgs/msg/Quaternion"](x=float(q[0]), y=float(q[1]), z=float(q[2]), w=float(q[3]))

@@ -44,9 +44,7 @@ class TrackOutputs:
 
             self._bag = BagWriter(mcap, overwrite=True)
             self._bag.__enter__()
-            for topic, kind in (("/scan", "sensor_msgs/msg/LaserScan"), ("/people/detections", "geometry_msgs/msg/PoseArray"),
-                                ("/people/tracks", "geometry_msgs/msg/PoseArray"),
-                                ("/people/markers", "visualization_msgs/msg/MarkerArray")):
+            for topic, kind in TOPICS.items():
                 self._bag.add_topic(topic, kind)
         self.rows = 0
 
@@ -77,23 +75,7 @@ class TrackOutputs:
             self._write_bag(scan, frame, [t for t, _ in confirmed])
 
     def _write_bag(self, scan: LaserScan, frame: TrackFrame, tracks) -> None:
-        from pomona.io import to_ros
-        from pomona.io.typestore import get_typestore
-        from pomona.types import Pose3D
-
-        types = get_typestore().types
-        stamp = max(int(frame.stamp_ns), 0)
-        header = to_ros.header_msg(stamp, frame.frame_id)
-        self._bag.write("/scan", stamp, to_ros.laserscan_msg(scan))
-        det_poses = [to_ros.pose_msg(Pose3D(np.array([x, y, 0.0]))) for x, y, _ in frame.detections]
-        self._bag.write("/people/detections", stamp, types["geometry_msgs/msg/PoseArray"](header=header, poses=det_poses))
-        track_poses = []
-        for t in tracks:
-            yaw = float(np.arctan2(t.vy, t.vx))
-            q = np.array([0.0, 0.0, np.sin(yaw / 2), np.cos(yaw / 2)])
-            track_poses.append(to_ros.pose_msg(Pose3D(np.array([t.x, t.y, 0.0]), q)))
-        self._bag.write("/people/tracks", stamp, types["geometry_msgs/msg/PoseArray"](header=header, poses=track_poses))
-        self._bag.write("/people/markers", stamp, _markers(types, header, tracks, frame))
+        write_track_messages(self._bag, scan, frame, tracks)
 
     def close(self) -> None:
         """Flush and close every file."""
@@ -109,6 +91,44 @@ class TrackOutputs:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+TOPICS = {"/scan": "sensor_msgs/msg/LaserScan", "/people/detections": "geometry_msgs/msg/PoseArray",
+          "/people/tracks": "geometry_msgs/msg/PoseArray", "/people/markers": "visualization_msgs/msg/MarkerArray"}
+
+
+def write_track_messages(sink, scan: LaserScan, frame: TrackFrame, tracks) -> None:
+    """Write one scan's messages to ``sink`` (a :class:`~pomona.io.writer.BagWriter` or anything with its ``write``).
+
+    ``/scan``, ``/people/detections``, ``/people/tracks`` (the confirmed ``tracks``, scan
+    frame, heading along the velocity) and ``/people/markers``; the MCAP output, the
+    ROS 2 node (:mod:`pomona.ros.people`) and the live view build them here, once.
+    """
+    from pomona.io import to_ros
+    from pomona.io.typestore import get_typestore
+    from pomona.types import Pose3D
+
+    types = get_typestore().types
+    stamp = max(int(frame.stamp_ns), 0)
+    header = to_ros.header_msg(stamp, frame.frame_id)
+    sink.write("/scan", stamp, to_ros.laserscan_msg(scan))
+    det_poses = [to_ros.pose_msg(Pose3D(np.array([x, y, 0.0]))) for x, y, _ in frame.detections]
+    sink.write("/people/detections", stamp, types["geometry_msgs/msg/PoseArray"](header=header, poses=det_poses))
+    sink.write("/people/tracks", stamp, types["geometry_msgs/msg/PoseArray"](header=header, poses=track_poses(tracks)))
+    sink.write("/people/markers", stamp, _markers(types, header, tracks, frame))
+
+
+def track_poses(tracks) -> list:
+    """Pose messages of ``tracks``: position, heading along the velocity."""
+    from pomona.io import to_ros
+    from pomona.types import Pose3D
+
+    out = []
+    for t in tracks:
+        yaw = float(np.arctan2(t.vy, t.vx))
+        q = np.array([0.0, 0.0, np.sin(yaw / 2), np.cos(yaw / 2)])
+        out.append(to_ros.pose_msg(Pose3D(np.array([t.x, t.y, 0.0]), q)))
+    return out
 
 
 def _markers(types, header, tracks, frame: TrackFrame):

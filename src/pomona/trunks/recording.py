@@ -113,13 +113,25 @@ def assemble_recording(path: str | Path, *, scan_topic: str | None = None, pose_
         if not scans:
             raise InputError(f"no scans inside the poses' time span ({len(t)} poses)", path=path, topic=scan_topic)
         mount = read_mount(rec, base, scans[0].frame_id)
+    return assemble_scans(scans, t, p, mount, frame, config, path=path, topic=scan_topic)
+
+
+def assemble_scans(scans, t: np.ndarray, p: np.ndarray, mount: np.ndarray, frame: str,
+                   config: AssembleConfig | None = None, *, path: str | Path | None = None,
+                   topic: str | None = None) -> tuple[GeoCloud, list[RowPass], list[RowCloud]]:
+    """Scans (inside the poses' span) + planar poses + lidar mount → cloud, row passes, row clouds (seed 003 §3, Fig. 3a).
+
+    The array half of :func:`assemble_recording`, shared with the live node
+    (:mod:`pomona.ros.trunks`); ``path``/``topic`` only name the source in errors.
+    """
+    config = config or AssembleConfig()
     pts = scan_points(scans)
     if pts.xy.shape[0] == 0:
-        raise InputError(f"{len(scans)} scans but no valid range in any of them", path=path, topic=scan_topic)
+        raise InputError(f"{len(scans)} scans but no valid range in any of them", path=path, topic=topic)
     pts = drop_in_gaps(pts, pose_faults(t, p, config))
     if pts.xy.shape[0] == 0:
         raise InputError(f"every lidar point of {len(scans)} scans lies in a pose gap longer than "
-                         f"{config.max_pose_gap_s} s (a slow pose stream? raise assemble.max_pose_gap_s)", path=path, topic=scan_topic)
+                         f"{config.max_pose_gap_s} s (a slow pose stream? raise assemble.max_pose_gap_s)", path=path, topic=topic)
     cloud = georeference(pts, t, p, mount, frame)
     passes = split_rows(t, p, config)
     return cloud, passes, row_clouds(cloud, passes, config)

@@ -44,6 +44,36 @@ def _line_marker(types, header, ns: str, mid: int, line, rgba, x0: float = -5.0,
              mesh_use_embedded_materials=False)
 
 
+def write_frame_messages(writer, result, frame_id: str = "laser_mount") -> None:
+    """The messages of one :class:`~pomona.rows.navline.FrameResult` (seed 004 Figs. 17–19) on ``writer``.
+
+    ``writer`` has the :class:`~pomona.io.writer.BagWriter` interface (``write(topic,
+    stamp_ns, msg)``): the MCAP of :class:`NavlineMcap` or the live node
+    (:mod:`pomona.ros.navline`). The clouds go out when the result kept them
+    (``keep_clouds``); ``/rows/lines`` every frame; ``/rows/navline`` when there is a line.
+    """
+    types = get_typestore().types
+    st, fid = result.stamp_ns, frame_id
+    c = result.clouds
+    if "cloud" in c:
+        writer.write("/rows/cloud", st, to_ros.pointcloud2_msg(st, fid, c["cloud"]))
+        writer.write("/rows/ground", st, to_ros.pointcloud2_msg(st, fid, c["ground"]))
+        trunks = np.vstack([c.get("left_trunk", np.zeros((0, 3))), c.get("right_trunk", np.zeros((0, 3)))])
+        writer.write("/rows/trunks", st, to_ros.pointcloud2_msg(st, fid, trunks))
+    header = to_ros.header_msg(st, fid)
+    markers = []
+    for mid, (name, line, rgba) in enumerate((("left", result.left, (0.1, 0.9, 0.2, 1.0)),
+                                              ("right", result.right, (0.1, 0.9, 0.2, 1.0)),
+                                              ("navline", result.line, (1.0, 0.1, 0.1, 1.0)))):
+        if line is not None:
+            markers.append(_line_marker(types, header, name, mid, line, rgba))
+    writer.write("/rows/lines", st, types["visualization_msgs/msg/MarkerArray"](markers=markers))
+    if result.line is not None:
+        poses = [types["geometry_msgs/msg/PoseStamped"](header=header, pose=to_ros.pose_msg(
+            Pose3D(np.array([x, result.line.k * x + result.line.b, 0.0])))) for x in (0.0, 10.0)]
+        writer.write("/rows/navline", st, types["nav_msgs/msg/Path"](header=header, poses=poses))
+
+
 class NavlineMcap:
     """Writes one frame's scene per :meth:`write` call into an MCAP (see the module's topic table)."""
 
@@ -55,26 +85,7 @@ class NavlineMcap:
 
     def write(self, result) -> None:
         """Write the clouds (kept with ``keep_clouds``) and lines of one :class:`~pomona.rows.navline.FrameResult`."""
-        types = get_typestore().types
-        st, fid = result.stamp_ns, self.frame_id
-        c = result.clouds
-        if "cloud" in c:
-            self.bag.write("/rows/cloud", st, to_ros.pointcloud2_msg(st, fid, c["cloud"]))
-            self.bag.write("/rows/ground", st, to_ros.pointcloud2_msg(st, fid, c["ground"]))
-            trunks = np.vstack([c.get("left_trunk", np.zeros((0, 3))), c.get("right_trunk", np.zeros((0, 3)))])
-            self.bag.write("/rows/trunks", st, to_ros.pointcloud2_msg(st, fid, trunks))
-        header = to_ros.header_msg(st, fid)
-        markers = []
-        for mid, (name, line, rgba) in enumerate((("left", result.left, (0.1, 0.9, 0.2, 1.0)),
-                                                  ("right", result.right, (0.1, 0.9, 0.2, 1.0)),
-                                                  ("navline", result.line, (1.0, 0.1, 0.1, 1.0)))):
-            if line is not None:
-                markers.append(_line_marker(types, header, name, mid, line, rgba))
-        self.bag.write("/rows/lines", st, types["visualization_msgs/msg/MarkerArray"](markers=markers))
-        if result.line is not None:
-            poses = [types["geometry_msgs/msg/PoseStamped"](header=header, pose=to_ros.pose_msg(
-                Pose3D(np.array([x, result.line.k * x + result.line.b, 0.0])))) for x in (0.0, 10.0)]
-            self.bag.write("/rows/navline", st, types["nav_msgs/msg/Path"](header=header, poses=poses))
+        write_frame_messages(self.bag, result, self.frame_id)
 
     def close(self) -> Path:
         """Finish the file."""

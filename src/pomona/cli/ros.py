@@ -1,0 +1,91 @@
+"""``pomona ros <node>``: the ROS 2 front ends (optional extra ``pomona[ros]``), and ``pomona ros check``."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+
+from pomona.cli.common import clean_errors
+
+app = typer.Typer(help=r"ROS 2 nodes for the pipelines (needs: pip install 'pomona\[ros]').", no_args_is_help=True)
+
+EXTRA = {"allow_extra_args": True, "ignore_unknown_options": True}
+Config = Annotated[Optional[Path], typer.Option("--config", help="A Pomona YAML of the node's config (as for the offline command).")]
+Sets = Annotated[Optional[list[str]], typer.Option("--set", help="Override a config value, e.g. --set tracker.max_coast_s=1.")]
+Params = Annotated[Optional[Path], typer.Option("--params-file", help="A ROS 2 parameters YAML (same as --ros-args --params-file).")]
+
+
+def _ros_args(ctx: typer.Context, params_file: Optional[Path]) -> list[str]:
+    args = list(ctx.args)
+    if params_file is not None:
+        if not params_file.is_file():
+            from pomona.errors import InputError
+
+            raise InputError("parameters file not found", path=params_file)
+        args += ["--ros-args", "--params-file", str(params_file)]
+    return args
+
+
+def _run(kind: str, ctx: typer.Context, params_file, **kwargs) -> None:
+    from pomona.ros.main import run_node
+
+    if kwargs.get("config_file") is not None:
+        kwargs["config_file"] = str(kwargs["config_file"])
+    counts = run_node(kind, _ros_args(ctx, params_file), **kwargs)
+    dropped = sum(counts["dropped"].values())
+    typer.echo(f"pomona ros {kind} stopped: {sum(counts['received'].values())} messages received, {dropped} dropped", err=True)
+
+
+@app.command(context_settings=EXTRA)
+@clean_errors
+def people(ctx: typer.Context,
+           model: Annotated[Optional[str], typer.Option("--model", "-m", help="Model file, or shipped: torso, legs (default: legs).")] = None,
+           config: Config = None, overrides: Sets = None, params_file: Params = None) -> None:
+    """Detect and track people on `scan`; publish people/detections, people/tracks, people/markers, people/counts."""
+    _run("people", ctx, params_file, model=model, config_file=config, overrides=overrides)
+
+
+@app.command(context_settings=EXTRA)
+@clean_errors
+def follow(ctx: typer.Context,
+           model: Annotated[Optional[str], typer.Option("--model", "-m", help="Model file, or shipped: torso, legs (default: torso).")] = None,
+           config: Config = None, overrides: Sets = None, params_file: Params = None) -> None:
+    """Follow the worker: cmd_vel (Twist, zero on stale input), follow/target, follow/state."""
+    _run("follow", ctx, params_file, model=model, config_file=config, overrides=overrides)
+
+
+@app.command(context_settings=EXTRA)
+@clean_errors
+def trunks(ctx: typer.Context, config: Config = None, overrides: Sets = None, params_file: Params = None) -> None:
+    """Detect trunks along rows from a side-scanning lidar: trunks/markers and trunks/poses."""
+    _run("trunks", ctx, params_file, config_file=config, overrides=overrides)
+
+
+@app.command(context_settings=EXTRA)
+@clean_errors
+def navline(ctx: typer.Context, config: Config = None, overrides: Sets = None, params_file: Params = None) -> None:
+    """Fit the navigation line from a rolling 2D lidar: rows/navline (Path) and rows/lines (markers)."""
+    _run("navline", ctx, params_file, config_file=config, overrides=overrides)
+
+
+@app.command()
+@clean_errors
+def check() -> None:
+    """Say whether the ROS 2 front ends can run here (rclpy, the message packages, the middleware)."""
+    import os
+
+    from pomona.ros.runtime import ros_available
+
+    ok, why = ros_available()
+    if not ok:
+        typer.echo(why, err=True)
+        raise typer.Exit(1)
+    import rclpy  # noqa: F401 — imported by ros_available already
+
+    from importlib.metadata import version
+
+    typer.echo(f"ROS 2 Jazzy front ends available: rclpy {version('ros-jazzy-rclpy')}, "
+               f"RMW {os.environ.get('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp (default)')}, "
+               f"ROS_DOMAIN_ID {os.environ.get('ROS_DOMAIN_ID', '0')}")

@@ -1,0 +1,112 @@
+"""``pomona ros follow``: follow the locked worker — target, supervisor and ``cmd_vel`` (seeds 000 and 001).
+
+The node runs :class:`~pomona.follow.follower.Follower` — the object ``pomona follow
+replay`` runs over a recording: ``on_scan(scan, pose, received)`` per scan, with
+the node's clock as the receive time, and ``tick(now)`` from a timer at
+``control_rate`` (50 Hz). The timer publishes the command in force on ``cmd_vel``
+every period, so **zero velocity goes out when no scan arrived for more than
+200 ms** (``config.supervisor.stale_after_s``), even though no scan arrives to
+trigger it.
+
+=====================  ==============================  =================================================
+topic                  type                            content
+=====================  ==============================  =================================================
+``cmd_vel``            geometry_msgs/Twist             the command, after each scan and every timer tick
+``follow/target``      geometry_msgs/PointStamped      the locked target (scan frame), when there is one
+``follow/state``       std_msgs/String                 the supervisor state, after each scan and on change
+``follow/transitions`` std_msgs/String                 ``old -> new: reason`` for every transition
+=====================  ==============================  =================================================
+
+Parameters: ``model`` (default ``torso``), ``threshold``, ``control_rate`` (Hz), the scan input's (:mod:`pomona.ros.scans`) and
+the :class:`~pomona.follow.config.FollowConfig` under ``config.`` (``config.target.target_id``:
+lock on that track id instead of the nearest person ahead).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from pomona.ros.node import PomonaNode
+from pomona.ros.scans import ScanInput
+from pomona.types import LaserScan
+
+NAME = "pomona_follow"
+TOPICS = {"/cmd_vel": "geometry_msgs/msg/Twist", "/follow/target": "geometry_msgs/msg/PointStamped",
+          "/follow/state": "std_msgs/msg/String", "/follow/transitions": "std_msgs/msg/String"}
+
+
+class FollowNode:
+    """The following node (see the module docstring)."""
+
+    def __init__(self, *, model: str = "torso", config_file: str = "", overrides: list[str] | None = None) -> None:
+        from pomona.follow.config import FollowConfig
+        from pomona.follow.follower import Follower
+
+        self.ros = ros = PomonaNode(NAME)
+        model = ros.param("model", model, "person model file, or a shipped model: torso, legs")
+        threshold = float(ros.param("threshold", math.nan, "detection threshold (NaN: the model's)"))
+        rate = float(ros.param("control_rate", 50.0, "Hz: cmd_vel and the stale-input check between scans"))
+        if not (math.isfinite(rate) and rate > 0):
+            raise ValueError(f"parameter control_rate must be a positive number of Hz, got {rate}")
+        config_file = ros.param("config_file", config_file, "a Pomona YAML of FollowConfig ('' = none)")
+        cfg = ros.load_config(FollowConfig(), config_file=config_file, overrides=overrides)
+        self.follower = Follower(model, cfg, threshold=None if math.isnan(threshold) else threshold)
+        for topic, msgtype in TOPICS.items():
+            ros.add_topic(topic, msgtype)
+        self.frame = ""
+        self._state = None
+        self._n_transitions = 0
+        self.input = ScanInput(ros, self.on_scan)
+        ros.node.create_timer(1.0 / rate, self.on_timer)
+        ros.log.info(f"following on {self.input.scan_topic} with model {model!r}; cmd_vel at {rate:g} Hz")
+
+    def on_scan(self, scan: LaserScan, pose: np.ndarray | None) -> None:
+        """Run the follower on one scan; publish the command, target, state and transitions."""
+        from pomona.io import to_ros
+        from pomona.io.typestore import get_typestore
+
+        types = get_typestore().types
+        now = self.ros.now_ns()
+        self.follower.tick(now)
+        step = self.follower.on_scan(scan, pose, now)
+        self.frame = scan.frame_id
+        self._publish_command(step.command)
+        if step.target_xy is not None:
+            point = to_ros.point_msg([float(step.target_xy[0]), float(step.target_xy[1]), 0.0])
+            self.ros.write("/follow/target", scan.stamp_ns, types["geometry_msgs/msg/PointStamped"](
+                header=to_ros.header_msg(max(scan.stamp_ns, 0), scan.frame_id), point=point))
+        self._publish_state(force=True)
+
+    def on_timer(self) -> None:
+        """The control tick: the command in force (zero once the scans are stale)."""
+        self._publish_command(self.follower.tick(self.ros.now_ns()))
+        self._publish_state(force=False)
+
+    def _publish_command(self, cmd) -> None:
+        from pomona.io import to_ros
+
+        self.ros.write("/cmd_vel", 0, to_ros.twist_msg(float(cmd.v), float(cmd.w)))
+
+    def _publish_state(self, force: bool) -> None:
+        from pomona.io.typestore import get_typestore
+
+        String = get_typestore().types["std_msgs/msg/String"]
+        sup = self.follower.supervisor
+        for tr in sup.transitions[self._n_transitions:]:
+            self.ros.write("/follow/transitions", 0, String(data=f"{tr.old.value} -> {tr.new.value}: {tr.reason}"))
+            self.ros.log.info(f"{tr.old.value} -> {tr.new.value}: {tr.reason}")
+        self._n_transitions = len(sup.transitions)
+        if force or sup.state is not self._state:
+            self._state = sup.state
+            self.ros.write("/follow/state", 0, String(data=sup.state.value))
+
+    def close(self) -> None:
+        """Publish a last zero command (the node is stopping)."""
+        from pomona.follow.states import STOPPED
+
+        try:
+            self._publish_command(STOPPED)
+        except Exception:  # noqa: BLE001 — the context may already be shut down (SIGINT)
+            pass

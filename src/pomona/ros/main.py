@@ -1,0 +1,66 @@
+"""Start one node and spin it until Ctrl-C or SIGTERM: what ``pomona ros <node>`` runs.
+
+``ros_args`` are the usual ROS 2 command-line arguments (``--ros-args -p name:=value
+--params-file params.yaml -r scan:=/front/scan``), handed to ``rclpy.init``. A node
+that cannot start (a bad parameter, a missing model file) raises a
+:class:`~pomona.errors.PomonaError` with one clear line; rclpy is shut down either way.
+The follow node publishes a last zero ``cmd_vel`` when it stops.
+"""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Sequence
+from typing import Any
+
+from pomona.errors import ConfigError, PomonaError
+from pomona.ros.runtime import import_rclpy
+
+#: node name → (module, class)
+NODES = {
+    "people": ("pomona.ros.people", "PeopleNode"),
+    "follow": ("pomona.ros.follow", "FollowNode"),
+    "trunks": ("pomona.ros.trunks", "TrunksNode"),
+    "navline": ("pomona.ros.navline", "NavLineNode"),
+}
+
+
+def make_node(kind: str, **kwargs: Any) -> Any:
+    """Construct the node ``kind`` (rclpy must be initialised); bad parameters become a :class:`ConfigError`."""
+    if kind not in NODES:
+        raise ConfigError(f"unknown node {kind!r}; the nodes are: {', '.join(NODES)}")
+    module, cls = NODES[kind]
+    node_cls = getattr(importlib.import_module(module), cls)
+    try:
+        return node_cls(**{k: v for k, v in kwargs.items() if v is not None})
+    except PomonaError:
+        raise
+    except (ValueError, TypeError) as exc:
+        raise ConfigError(f"pomona ros {kind}: {exc}") from None
+
+
+def run_node(kind: str, ros_args: Sequence[str] = (), **kwargs: Any) -> dict:
+    """Initialise rclpy with ``ros_args``, run node ``kind`` until shutdown; return its message counts."""
+    rclpy = import_rclpy()
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+
+    args = ["pomona"] + list(ros_args)
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = make_node(kind, **kwargs)
+        executor = SingleThreadedExecutor()
+        executor.add_node(node.ros.node)
+        try:
+            executor.spin()
+        except (KeyboardInterrupt, ExternalShutdownException):
+            pass
+        return {"received": dict(node.ros.received), "dropped": dict(node.ros.dropped)}
+    finally:
+        if node is not None:
+            close = getattr(node, "close", None)
+            if close is not None:
+                close()
+            node.ros.destroy()
+        if rclpy.ok():
+            rclpy.shutdown()

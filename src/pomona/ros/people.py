@@ -1,0 +1,72 @@
+"""``pomona ros people``: detect and track people in a live LaserScan stream (seeds 000 and 002).
+
+The node runs :class:`~pomona.tracking.pipeline.PeopleTracker` — the object
+``pomona people track`` runs over a recording — one ``update(scan, pose)`` per scan,
+and publishes the messages of the offline MCAP (:func:`pomona.tracking.outputs.write_track_messages`):
+
+=========================  ================================  ==========================================
+topic                      type                              content
+=========================  ================================  ==========================================
+``people/detections``      geometry_msgs/PoseArray           people detected in this scan (scan frame)
+``people/tracks``          geometry_msgs/PoseArray           confirmed tracks (scan frame), heading =
+                                                             velocity direction
+``people/markers``         visualization_msgs/MarkerArray    cylinder, id and velocity per track; counts
+``people/tracks_odom``     geometry_msgs/PoseArray           confirmed tracks in ``odom`` (with odometry)
+``people/counts``          std_msgs/String                   ``present N unique M``
+=========================  ================================  ==========================================
+
+Parameters: ``model`` (a model file, or ``torso`` / ``legs``), ``threshold`` (NaN: the
+model's), the scan input's (:mod:`pomona.ros.scans`), and the tracker's config under
+``config.`` (``config.tracker.max_coast_s`` …, :class:`~pomona.tracking.pipeline.PeopleTrackerConfig`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from pomona.ros.node import PomonaNode
+from pomona.ros.scans import ScanInput
+from pomona.tracking.outputs import TOPICS, track_poses, write_track_messages
+from pomona.types import LaserScan
+
+NAME = "pomona_people"
+
+
+class PeopleNode:
+    """The people node: one :class:`PeopleTracker` behind a :class:`~pomona.ros.scans.ScanInput`."""
+
+    def __init__(self, *, model: str = "legs", config_file: str = "", overrides: list[str] | None = None) -> None:
+        from pomona.tracking.pipeline import PeopleTracker, PeopleTrackerConfig
+
+        self.ros = ros = PomonaNode(NAME)
+        model = ros.param("model", model, "person model file, or a shipped model: torso, legs")
+        threshold = float(ros.param("threshold", math.nan, "detection threshold (NaN: the model's)"))
+        config_file = ros.param("config_file", config_file, "a Pomona YAML of PeopleTrackerConfig ('' = none)")
+        cfg = ros.load_config(PeopleTrackerConfig(), config_file=config_file, overrides=overrides)
+        self.tracker = PeopleTracker(model, cfg, None if math.isnan(threshold) else threshold)
+        for topic, msgtype in TOPICS.items():
+            if topic != "/scan":
+                ros.add_topic(topic, msgtype)
+        ros.add_topic("/people/tracks_odom", "geometry_msgs/msg/PoseArray")
+        ros.add_topic("/people/counts", "std_msgs/msg/String")
+        self.input = ScanInput(ros, self.on_scan)
+        ros.log.info(f"tracking people on {self.input.scan_topic} with model {model!r}"
+                     + (f" in the frame of {self.input.odom_topic}" if self.input.odom_topic else " (static sensor)"))
+
+    def on_scan(self, scan: LaserScan, pose: np.ndarray | None) -> None:
+        """Track one scan and publish its results."""
+        from pomona.io import to_ros
+        from pomona.io.typestore import get_typestore
+
+        frame = self.tracker.update(scan, pose)
+        write_track_messages(self.ros, scan, frame, frame.confirmed(scan_frame=True))
+        types = get_typestore().types
+        if pose is not None:
+            header = to_ros.header_msg(max(int(frame.stamp_ns), 0), self.input.frame)
+            self.ros.write("/people/tracks_odom", frame.stamp_ns, types["geometry_msgs/msg/PoseArray"](
+                header=header, poses=track_poses(frame.confirmed(scan_frame=False))))
+        c = frame.counts
+        self.ros.write("/people/counts", frame.stamp_ns, types["std_msgs/msg/String"](
+            data=f"present {c.present} unique {c.unique}"))

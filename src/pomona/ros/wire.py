@@ -1,0 +1,53 @@
+"""Messages on the wire as CDR bytes, read and written with the offline code's ``rosbags`` type store.
+
+A node's subscriptions are *raw* (rclpy hands over the serialised CDR bytes) and
+:func:`decode` turns them into the same ``rosbags`` message objects the offline
+reader (:mod:`pomona.io.reader`) yields, so the same :mod:`pomona.io.convert`
+functions make Pomona types of them. Results are built by the MCAP writers'
+message builders (:mod:`pomona.io.to_ros`, :mod:`pomona.tracking.outputs`, …) and
+:func:`encode` serialises them for ``Publisher.publish(bytes)``. rclpy's own
+message classes are used only for their type support (what DDS matches topics by).
+
+Measured here (``benchmarks/bench_ros.py``): deserialising a 1,081-beam LaserScan
+with rosbags takes about 8 µs, less than rclpy's own deserialisation (12 µs).
+"""
+
+from __future__ import annotations
+
+import importlib
+from functools import lru_cache
+from typing import Any
+
+from pomona.ros.runtime import RosUnavailable
+
+#: every message type a node subscribes or publishes (checked by :func:`pomona.ros.runtime.ros_available`)
+NODE_TYPES = (
+    "sensor_msgs/msg/LaserScan", "sensor_msgs/msg/JointState", "sensor_msgs/msg/Imu", "nav_msgs/msg/Odometry",
+    "nav_msgs/msg/Path", "geometry_msgs/msg/PoseArray", "geometry_msgs/msg/Twist", "geometry_msgs/msg/PointStamped",
+    "visualization_msgs/msg/MarkerArray", "std_msgs/msg/String",
+)
+
+
+@lru_cache(maxsize=None)
+def rclpy_type(msgtype: str) -> Any:
+    """The rclpy message class of ``pkg/msg/Name`` (for its DDS type support)."""
+    pkg, kind, name = msgtype.split("/")
+    try:
+        return getattr(importlib.import_module(f"{pkg}.{kind}"), name)
+    except (ImportError, AttributeError) as exc:
+        raise RosUnavailable(f"the ROS 2 message type {msgtype} is not installed ({exc}); "
+                             f"it comes with the ros-jazzy-{pkg.replace('_', '-')} wheel") from None
+
+
+def decode(data: bytes | memoryview, msgtype: str) -> Any:
+    """CDR bytes (with their 4-byte encapsulation header) → a rosbags message object."""
+    from pomona.io.typestore import get_typestore
+
+    return get_typestore().deserialize_cdr(data, msgtype)
+
+
+def encode(msg: Any, msgtype: str) -> bytes:
+    """A rosbags message object → CDR bytes, as rclpy's ``serialize_message`` would make them."""
+    from pomona.io.typestore import get_typestore
+
+    return bytes(get_typestore().serialize_cdr(msg, msgtype))

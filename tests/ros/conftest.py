@@ -1,0 +1,80 @@
+"""ROS 2 tests: real rclpy + Fast DDS from the ``pomona[ros]`` wheels, in a loopback-only network namespace.
+
+``make test`` runs pytest through ``scripts/isolated`` (``unshare -n``). Every test here
+is skipped — with the reason, never silently — when the ROS 2 wheels are not
+installed (the Makefile records why their install failed in ``.venv/.ros-unavailable``).
+Logs go to a temporary ``ROS_LOG_DIR``; each session uses its own ``ROS_DOMAIN_ID``.
+"""
+
+from __future__ import annotations
+
+import os
+import random
+from pathlib import Path
+
+import pytest
+
+from pomona.ros.runtime import ros_available
+from tests.io.conftest import header, scan_msg, types  # noqa: F401 — the rosbags message builders, shared
+
+ROOT = Path(__file__).resolve().parents[2]
+OK, WHY = ros_available()
+if not OK and (ROOT / ".venv" / ".ros-unavailable").is_file():
+    WHY += "; the install said: " + (ROOT / ".venv" / ".ros-unavailable").read_text().strip()[-300:]
+
+
+def pytest_collection_modifyitems(config, items):
+    """Skip the tests marked ``ros``, with the reason, when rclpy cannot be imported."""
+    if OK:
+        return
+    skip = pytest.mark.skip(reason=f"ROS 2 wheels not installed: {WHY}")
+    for item in items:
+        if item.get_closest_marker("ros") is not None:
+            item.add_marker(skip)
+
+
+@pytest.fixture(scope="session", autouse=True)
+def ros_environment(tmp_path_factory):
+    """A temporary ROS_LOG_DIR and a session-own ROS_DOMAIN_ID (restored afterwards)."""
+    saved = {k: os.environ.get(k) for k in ("ROS_LOG_DIR", "ROS_DOMAIN_ID")}
+    os.environ["ROS_LOG_DIR"] = str(tmp_path_factory.mktemp("roslog"))
+    os.environ["ROS_DOMAIN_ID"] = str(random.Random(os.getpid()).randrange(1, 100))
+    yield
+    for k, v in saved.items():
+        if v is None:
+            os.environ.pop(k, None)
+        else:
+            os.environ[k] = v
+
+
+@pytest.fixture
+def rclpy_context():
+    """rclpy initialised for one test, shut down after it."""
+    import rclpy
+
+    rclpy.init()
+    yield rclpy
+    if rclpy.ok():
+        rclpy.shutdown()
+
+
+@pytest.fixture(scope="session")
+def follow_bag(tmp_path_factory) -> Path:
+    """A 6 s closed-loop following run (follow-yard, seed 3): /scan, /odom, /tf_static of a moving robot."""
+    from typer.testing import CliRunner
+
+    from pomona.cli.main import app
+
+    out = tmp_path_factory.mktemp("follow") / "run.mcap"
+    res = CliRunner().invoke(app, ["follow", "sim", "follow-yard", "--seed", "3", "--duration", "6", "--json",
+                                   str(out.with_suffix(".json")), "--out", str(out), "-q"])
+    assert res.exit_code == 0, res.output
+    return out
+
+
+@pytest.fixture
+def node_log_dir(tmp_path) -> Path:
+    """A folder for a child node's log."""
+    d = tmp_path / "node"
+    d.mkdir()
+    return d

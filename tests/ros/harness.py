@@ -1,0 +1,117 @@
+"""A test-side rclpy peer: publishes recorded messages as CDR bytes and collects what a node publishes.
+
+Used by the ROS 2 tests and ``benchmarks/bench_ros.py``. It is a separate rclpy node (in
+its own process when the node under test runs as ``pomona ros …``), talking over real
+DDS (Fast DDS) — inside the loopback-only network namespace of ``scripts/isolated``.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import time
+from collections import defaultdict
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from pomona.ros.node import qos
+from pomona.ros.wire import decode, rclpy_type
+
+
+class Peer:
+    """An rclpy node with raw publishers and raw collecting subscriptions (explicit executor)."""
+
+    def __init__(self, name: str = "pomona_test_peer") -> None:
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.node import Node
+
+        self.rclpy = rclpy
+        self.node = Node(name)
+        self.executor = SingleThreadedExecutor()
+        self.executor.add_node(self.node)
+        self.pubs: dict[str, Any] = {}
+        self.got: dict[str, list[tuple[float, Any]]] = defaultdict(list)
+        self.subs: dict[str, Any] = {}
+
+    def publisher(self, topic: str, msgtype: str, kind: str = "sensor") -> Any:
+        """A raw publisher on ``topic`` (sensor-data QoS by default, as a driver)."""
+        pub = self.node.create_publisher(rclpy_type(msgtype), topic, qos(kind))
+        self.pubs[topic] = pub
+        return pub
+
+    def collect(self, topic: str, msgtype: str, kind: str = "reliable", on_msg: Callable[[Any], None] | None = None) -> None:
+        """Collect ``(monotonic arrival, rosbags message)`` of ``topic`` in ``self.got[topic]``."""
+        def cb(data: bytes) -> None:
+            msg = decode(data, msgtype)
+            self.got[topic].append((time.perf_counter(), msg))
+            if on_msg is not None:
+                on_msg(msg)
+
+        self.subs[topic] = self.node.create_subscription(rclpy_type(msgtype), topic, cb, qos(kind), raw=True)
+
+    def spin_until(self, cond: Callable[[], bool], timeout: float = 10.0, extra: list | None = None) -> bool:
+        """Spin this peer (and ``extra`` executors' nodes) until ``cond()`` or ``timeout`` s."""
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            if cond():
+                return True
+            self.executor.spin_once(timeout_sec=0.005)
+        return cond()
+
+    def wait_matched(self, topic: str, n: int = 1, timeout: float = 10.0) -> bool:
+        """Wait until the publisher on ``topic`` has ``n`` subscribers (DDS discovery done)."""
+        pub = self.pubs[topic]
+        return self.spin_until(lambda: pub.get_subscription_count() >= n, timeout)
+
+    def wait_publishers(self, topic: str, n: int = 1, timeout: float = 10.0) -> bool:
+        """Wait until ``topic`` has ``n`` publishers (the node under test is up)."""
+        return self.spin_until(lambda: self.node.count_publishers(topic) >= n, timeout)
+
+    def destroy(self) -> None:
+        """Destroy the node."""
+        self.node.destroy_node()
+
+
+def recorded_scans(path: str | Path, topic: str | None = None) -> list[tuple[bytes, Any]]:
+    """``(CDR bytes of a ROS 2 LaserScan, pomona LaserScan)`` per scan of a recording (ROS 1 bags too)."""
+    from pomona.io import to_ros
+    from pomona.io.reader import open_recording
+    from pomona.ros.wire import encode
+
+    with open_recording(path) as rec:
+        return [(encode(to_ros.laserscan_msg(s), "sensor_msgs/msg/LaserScan"), s) for s in rec.scans(topic)]
+
+
+def recorded_odometry(path: str | Path, topic: str = "/odom") -> list[tuple[bytes, Any]]:
+    """``(CDR bytes, pomona Odometry)`` per message of an Odometry topic."""
+    from pomona.io import to_ros
+    from pomona.io.reader import open_recording
+    from pomona.ros.wire import encode
+
+    with open_recording(path) as rec:
+        return [(encode(to_ros.odometry_msg(o), "nav_msgs/msg/Odometry"), o) for o in rec.odometry(topic)]
+
+
+def start_node(args: list[str], log_dir: Path) -> subprocess.Popen:
+    """``pomona ros <args>`` as a child process (same environment, its stderr to a log file)."""
+    env = dict(os.environ, ROS_LOG_DIR=str(log_dir), PYTHONUNBUFFERED="1")
+    err = open(log_dir / "node.log", "w")
+    return subprocess.Popen([sys.executable, "-m", "pomona.cli.main", "ros", *args], stdout=err, stderr=subprocess.STDOUT,
+                            env=env)
+
+
+def stop_node(proc: subprocess.Popen, timeout: float = 10.0) -> int:
+    """SIGINT the node and wait for it to exit; return its exit code."""
+    import signal
+
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(timeout)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+    return proc.returncode
