@@ -106,3 +106,35 @@ def test_zero_velocity_from_the_timer_when_the_scans_stop(node_log_dir, follow_b
     assert "no scan for" in log
     moving = [m for t, m in cmds if t <= t_last and (m.linear.x != 0.0 or m.angular.z != 0.0)]
     assert moving, "the robot was commanded to move while the scans came"
+
+
+def test_a_last_zero_velocity_when_the_node_is_stopped_while_moving(node_log_dir, follow_bag, rclpy_context):
+    """SIGINT while the robot is commanded to move (well within the 200 ms stale limit): the node's last cmd_vel,
+    sent as it stops, is zero, and it exits with code 0."""
+    import signal
+
+    proc = start_node(["follow", "--model", "torso"], node_log_dir)
+    try:
+        peer = Peer()
+        peer.publisher("scan", "sensor_msgs/msg/LaserScan")
+        peer.collect("cmd_vel", "geometry_msgs/msg/Twist")
+        assert peer.wait_publishers("cmd_vel", 1, 30.0), (node_log_dir / "node.log").read_text()
+        assert peer.wait_matched("scan", 1, 10.0)
+        for raw, _ in recorded_scans(follow_bag, "/scan"):  # until the robot is commanded to move
+            peer.pubs["scan"].publish(raw)
+            peer.spin_until(lambda: False, 0.1)
+            last = peer.got["cmd_vel"][-1][1]
+            if last.linear.x != 0.0 or last.angular.z != 0.0:
+                break
+        assert last.linear.x != 0.0 or last.angular.z != 0.0, "moving when stopped"
+        proc.send_signal(signal.SIGINT)
+        t_sig = time.perf_counter()
+        peer.spin_until(lambda: proc.poll() is not None, 10.0)
+        peer.spin_until(lambda: False, 0.3)
+    finally:
+        code = stop_node(proc)
+    log = (node_log_dir / "node.log").read_text()
+    assert code == 0, log
+    t, final = peer.got["cmd_vel"][-1]
+    assert (final.linear.x, final.angular.z) == (0.0, 0.0) and t - t_sig < 0.2
+    assert "sent a zero cmd_vel" in log

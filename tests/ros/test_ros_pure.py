@@ -121,3 +121,16 @@ def test_pose_gate_static_passes_scans_through():
     """Without odometry every scan comes out at once with pose None."""
     gate = PoseGate(None)
     assert gate.add_scan(_Scan(5), 0.0)[0][1] is None and gate.static
+
+
+def test_defaults_derived_from_other_fields_follow_the_parameters():
+    """A trellis given as a parameter re-derives the HSMM spacing (V 1.5 m → I 0.75 m), and one slice width set
+    as a parameter sets the other, as `--set` does, also after a first pass through a config file's values."""
+    from pomona.trunks.pipeline import TrunkPipelineConfig
+
+    first = build_config(TrunkPipelineConfig)
+    assert first.hsmm.mean_spacing_m == 1.5
+    got = build_config(TrunkPipelineConfig, base=first, changed={"trellis": "I", "hough.slice_width_m": 0.1})
+    assert got.hsmm.mean_spacing_m == 0.75 and got.hsmm.slice_width_m == 0.1
+    pinned = build_config(TrunkPipelineConfig, overrides=["hsmm.mean_spacing_m=1.2"])
+    assert build_config(TrunkPipelineConfig, base=pinned, changed={"trellis": "I"}).hsmm.mean_spacing_m == 1.2

@@ -108,5 +108,6 @@ class FollowNode:
 
         try:
             self._publish_command(STOPPED)
-        except Exception:  # noqa: BLE001 — the context may already be shut down (SIGINT)
-            pass
+            self.ros.log.info("stopping: sent a zero cmd_vel")
+        except Exception as exc:  # noqa: BLE001 — the context may be gone when the node is used without run_node
+            self.ros.log.warning(f"could not send the last zero cmd_vel ({exc})")

@@ -4,7 +4,8 @@
 --params-file params.yaml -r scan:=/front/scan``), handed to ``rclpy.init``. A node
 that cannot start (a bad parameter, a missing model file) raises a
 :class:`~pomona.errors.PomonaError` with one clear line; rclpy is shut down either way.
-The follow node publishes a last zero ``cmd_vel`` when it stops.
+On SIGINT or SIGTERM the node's ``close()`` runs while it can still publish: the follow
+node sends a last zero ``cmd_vel``.
 """
 
 from __future__ import annotations
@@ -39,24 +40,41 @@ def make_node(kind: str, **kwargs: Any) -> Any:
         raise ConfigError(f"pomona ros {kind}: {exc}") from None
 
 
+def _interrupt(signum, frame) -> None:  # noqa: ARG001 — a signal handler's signature
+    raise KeyboardInterrupt
+
+
 def run_node(kind: str, ros_args: Sequence[str] = (), **kwargs: Any) -> dict:
-    """Initialise rclpy with ``ros_args``, run node ``kind`` until shutdown; return its message counts."""
+    """Initialise rclpy with ``ros_args``, run node ``kind`` until SIGINT / SIGTERM; return its message counts.
+
+    rclpy's own signal handlers are off (``SignalHandlerOptions.NO``): they shut the
+    context down at once, and then nothing more could be published. Here SIGINT and
+    SIGTERM raise ``KeyboardInterrupt`` in the spin loop (which returns to Python every
+    0.1 s), the node's ``close()`` runs with the context still up — the follow node's
+    last zero ``cmd_vel``, the trunk node's shutdown detection reach their subscribers —
+    and then rclpy is shut down.
+    """
+    import signal
+
     rclpy = import_rclpy()
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.signals import SignalHandlerOptions
 
-    args = ["pomona"] + list(ros_args)
-    rclpy.init(args=args)
+    rclpy.init(args=["pomona"] + list(ros_args), signal_handler_options=SignalHandlerOptions.NO)
+    old_term = signal.signal(signal.SIGTERM, _interrupt)
     node = None
     try:
         node = make_node(kind, **kwargs)
         executor = SingleThreadedExecutor()
         executor.add_node(node.ros.node)
         try:
-            executor.spin()
+            while rclpy.ok():
+                executor.spin_once(timeout_sec=0.1)
         except (KeyboardInterrupt, ExternalShutdownException):
             pass
         return {"received": dict(node.ros.received), "dropped": dict(node.ros.dropped)}
     finally:
+        signal.signal(signal.SIGTERM, old_term)
         if node is not None:
             close = getattr(node, "close", None)
             if close is not None:

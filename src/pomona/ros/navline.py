@@ -43,12 +43,12 @@ Differences from a recording, and what keeps the results equal:
   the last turn is a frame when it spans a sweep). Live, when no scan has arrived for
   ``idle_s`` (a stopped driver or bag), the node does the same, once per pause.
 * **Motion streams reach a sweep's end later live.** The assembler emits a frame once
-  the wheels and IMU reach the sweep's end − 50 ms; offline they run on past it, and the
-  IMU's centred mean (``motion.imu_smoothing_s`` 0.25 s) near the end uses samples up to
-  0.125 s after it. The turn is confirmed ``2°/ω`` after the sweep's end (0.27 s at the
-  seed's 7.5°/s), so at the seed's rates live frames equal offline ones; a servo faster
-  than ~15°/s gives slightly different lines (measured at 20°/s: 5·10⁻⁴ in k, 0.5 mm
-  in b; equal again with ``motion.imu_smoothing_s=0``).
+  the wheels reach the sweep's end − 50 ms and the IMU half its smoothing window past it
+  (``motion.imu_smoothing_s`` 0.25 s: the centred mean of the last orientations needs the
+  samples up to 0.125 s after the end; :meth:`~pomona.rows.frames.FrameAssembler._motion_ready`).
+  Before that rule, a servo faster than ~15°/s gave live lines that differed from the
+  offline ones (measured at 20°/s: 5·10⁻⁴ in k, 0.5 mm in b); at the seed's 7.5°/s the
+  test checks equality, the 20°/s case was not measured again.
 * **The estimator runs on a worker thread** (frames in order), so the executor keeps
   taking encoder samples (180 Hz, queue depth 5) while a frame is processed.
 
@@ -68,7 +68,7 @@ from concurrent.futures import Future, ThreadPoolExecutor, wait
 import numpy as np
 
 from pomona.ros.checks import ScanIntake
-from pomona.ros.navline_inputs import LeverArmFromTf, StreamIntake, warm_decoder
+from pomona.ros.navline_inputs import LeverArmFromTf, StreamIntake
 from pomona.ros.node import PomonaNode
 
 NAME = "pomona_navline"
@@ -129,8 +129,6 @@ class NavLineNode:
         self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="navline")
         self._pending: list[Future] = []
         self._lock = threading.Lock()
-        for msgtype in ("sensor_msgs/msg/LaserScan", "sensor_msgs/msg/JointState", "sensor_msgs/msg/Imu"):
-            warm_decoder(msgtype)
         ros.subscribe(cfg.scan_topic, "sensor_msgs/msg/LaserScan", self.on_scan, "sensor")
         ros.subscribe(cfg.servo_topic, "sensor_msgs/msg/JointState", self.on_servo, "sensor")
         ros.subscribe(cfg.wheels_topic, "sensor_msgs/msg/JointState", self.on_wheels, "sensor")

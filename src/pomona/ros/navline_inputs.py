@@ -23,9 +23,8 @@ A recording in stamp order gives the same samples both ways. The lever arm comes
 ``/tf_static`` offline; live from the node's ``lever_arm`` parameter, or ``/tf_static``
 where ``tf2_msgs`` is importable (:class:`LeverArmFromTf`).
 
-:func:`warm_decoder`: ``rosbags`` builds a message type's deserialiser on its first
-message (~0.1 s); on a best-effort topic at 180 Hz (queue depth 5) that stall alone
-lost 12–17 encoder samples in a row (measured), so the nodes build them at start.
+(``rosbags`` builds a type's deserialiser on its first message, ~0.1 s: :func:`pomona.ros.wire.warm_decoder`,
+which :meth:`pomona.ros.node.PomonaNode.subscribe` calls for every input.)
 """
 
 from __future__ import annotations
@@ -36,18 +35,6 @@ import numpy as np
 
 from pomona.io.convert import imu_from_msg, jointstate_from_msg
 from pomona.rows.odometry import WHEEL_ORDER
-
-
-def warm_decoder(msgtype: str) -> None:
-    """Build ``rosbags``' deserialiser of ``msgtype`` now, not on the first message (see the module docstring)."""
-    from rclpy.serialization import serialize_message
-
-    from pomona.ros.wire import decode, rclpy_type
-
-    try:
-        decode(serialize_message(rclpy_type(msgtype)()), msgtype)
-    except Exception:  # noqa: BLE001 — rclpy pads an empty message differently; the deserialiser is built anyway
-        pass
 
 
 class StreamIntake:

@@ -31,7 +31,7 @@ from pydantic import BaseModel
 
 from pomona.ros.params import build_config, flatten
 from pomona.ros.runtime import import_rclpy
-from pomona.ros.wire import decode, encode, rclpy_type
+from pomona.ros.wire import decode, encode, rclpy_type, warm_decoder
 
 M = TypeVar("M", bound=BaseModel)
 WARN_EVERY_S = 5.0  # a repeated drop reason is logged at most this often (each new reason at once)
@@ -87,17 +87,33 @@ class PomonaNode:
         model = type(base)
         first = build_config(model, base=base, config_file=config_file, overrides=overrides,
                              source=f"{self.node.get_name()} config")
+        declared = list(flatten(first))
         changed = {}
-        for key, value, description in flatten(first):
+        for key, value, description in declared:
             got = self.param(f"config.{key}", value, description)
             if got != value:
                 changed[key] = got
-        return build_config(model, base=first, changed=changed, source=f"{self.node.get_name()} parameters")
+        final = build_config(model, base=first, changed=changed, source=f"{self.node.get_name()} parameters")
+        self._show_derived(declared, final)
+        return final
+
+    def _show_derived(self, declared, final: BaseModel) -> None:
+        """Set the ``config.*`` parameters whose values were derived anew (a spacing from a trellis type)."""
+        from rclpy.parameter import Parameter
+
+        updates = [Parameter(f"config.{k}", value=v) for (k, v, _), (_, old, _) in zip(flatten(final), declared)
+                   if v != old]
+        if updates:
+            self.node.set_parameters(updates)
 
     # -- subscriptions ----------------------------------------------------------------------------
     def subscribe(self, topic: str, msgtype: str, handler: Callable[[Any], None], kind: str = "sensor") -> Any:
-        """Subscribe ``topic`` raw; ``handler(rosbags message)`` per message, exceptions logged and counted."""
+        """Subscribe ``topic`` raw; ``handler(rosbags message)`` per message, exceptions logged and counted.
+
+        The type's deserialiser is built now (:func:`pomona.ros.wire.warm_decoder`), not on the first message.
+        """
         name = topic_name(topic)
+        warm_decoder(msgtype)
 
         def callback(data: bytes) -> None:
             self.received[name] += 1

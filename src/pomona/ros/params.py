@@ -85,6 +85,26 @@ def merge(base: dict, update: dict) -> dict:
     return out
 
 
+def set_fields(model: BaseModel) -> dict:
+    """The values of ``model`` that were set (given or assigned), nested: what ``--config`` / ``--set`` carried.
+
+    Defaults — also those a validator derives from another field, such as the trunk
+    pipeline's mean spacing from its ``trellis`` — are left out, so validating the result
+    again derives them again from the values that *were* set. A sub-model counts when
+    it was set itself or when any of its own fields was (``cfg.tracker.x = 1``).
+    """
+    out: dict = {}
+    for name in type(model).model_fields:
+        value = getattr(model, name)
+        if isinstance(value, BaseModel):
+            sub = set_fields(value)
+            if sub or name in model.model_fields_set:
+                out[name] = sub
+        elif name in model.model_fields_set:
+            out[name] = value
+    return out
+
+
 def build_config(model: type[M], *, base: BaseModel | None = None, config_file: str = "",
                  overrides: list[str] | None = None, changed: dict[str, Any] | None = None,
                  source: str = "ROS parameters") -> M:
@@ -93,7 +113,7 @@ def build_config(model: type[M], *, base: BaseModel | None = None, config_file: 
     ``changed`` maps dotted leaf names to ROS parameter values (:func:`from_parameter`).
     """
     start = base if base is not None else model()
-    data = merge(start.model_dump(mode="python"), read_yaml(config_file) if config_file else {})
+    data = merge(set_fields(start), read_yaml(config_file) if config_file else {})
     data = apply_overrides(data, overrides or [])
     defaults = {k: v for k, v, _ in flatten(start)}
     for key, value in (changed or {}).items():

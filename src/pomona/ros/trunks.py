@@ -40,7 +40,7 @@ wheel, so live it is these parameters, default the simulator's trellis vehicle
 right). ``idle_s``, ``max_scans`` (100,000: 22 min at 75 Hz), ``max_poses`` (200,000),
 ``out`` (a CSV ``row,x,y`` as ``pomona trunks detect --out`` writes, rewritten on each
 detection; "" none). Defaults derived from another field (``hsmm.mean_spacing_m`` from
-``trellis``) are derived again after the parameters are read (:func:`rederived`).
+``trellis``) are derived from the parameters' values (:func:`pomona.ros.params.set_fields`).
 
 Measured (``tests/ros/test_trunks_node.py``, 10 s of ``apple-i-trellis``): the published
 trunks equal ``detect_recording``'s (to 1e-9 m); the detection takes ~0.05–0.15 s after
@@ -59,7 +59,6 @@ import numpy as np
 
 from pomona.ros.checks import ScanIntake
 from pomona.ros.navline import vector_param
-from pomona.ros.navline_inputs import warm_decoder
 from pomona.ros.node import PomonaNode
 from pomona.ros.trunks_buffer import POSE_TYPES, Snapshot, StreamBuffer, mount_matrix, pose_from_message, scans_in_span
 
@@ -67,28 +66,6 @@ NAME = "pomona_trunks"
 TOPICS = {"/trunks/markers": "visualization_msgs/msg/MarkerArray", "/trunks/poses": "geometry_msgs/msg/PoseArray",
           "/trunks/summary": "std_msgs/msg/String"}
 CSV_HEADER = ("row", "x", "y")  # as `pomona trunks detect --out`
-
-
-def rederived(cfg):
-    """``cfg`` rebuilt from only the leaves that differ from :class:`TrunkPipelineConfig`'s defaults (seed 003 §4).
-
-    Works around :func:`pomona.ros.params.build_config` dumping every field: a default
-    *derived* from another field — ``hsmm.mean_spacing_m`` from ``trellis`` (1.5 m V,
-    0.75 m I) — came back frozen at the base's value, so ``config.trellis: I`` kept the
-    V spacing. Rebuilt from the differences, it is derived again, as the CLI's
-    ``--set trellis=I`` does. (Setting a derived field to exactly the V default is then
-    read as unset.)
-    """
-    from pomona.config import validate
-    from pomona.ros.params import flatten, from_parameter, set_nested
-    from pomona.trunks.pipeline import TrunkPipelineConfig
-
-    default = {k: v for k, v, _ in flatten(TrunkPipelineConfig())}
-    data: dict = {}
-    for key, value, _ in flatten(cfg):
-        if value != default[key]:
-            set_nested(data, key, from_parameter(value, default[key]))
-    return validate(TrunkPipelineConfig, data, source=f"{NAME} parameters")
 
 
 class TrunksNode:
@@ -100,9 +77,7 @@ class TrunksNode:
         self.ros = ros = PomonaNode(NAME)
         p = ros.param
         config_file = p("config_file", config_file, "a Pomona YAML of TrunkPipelineConfig ('' = none)")
-        declared = ros.load_config(TrunkPipelineConfig(), config_file=config_file, overrides=overrides)
-        self.cfg = cfg = rederived(declared)
-        self._show_config(declared, cfg)
+        self.cfg = cfg = ros.load_config(TrunkPipelineConfig(), config_file=config_file, overrides=overrides)
         if cfg.image.enabled:
             raise ValueError("the live trunk node is lidar-only: config.image.enabled must not be true")
         self.scan_topic = p("scan_topic", "scan", "sensor_msgs/LaserScan of the vertical side-scanning lidar")
@@ -128,8 +103,6 @@ class TrunksNode:
         self._last_scan: float | None = None
         self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="trunks")
         self._running: Future | None = None
-        for msgtype in ("sensor_msgs/msg/LaserScan", POSE_TYPES[self.pose_type]):
-            warm_decoder(msgtype)
         ros.subscribe(self.scan_topic, "sensor_msgs/msg/LaserScan", self.on_scan, "sensor")
         ros.subscribe(self.pose_topic, POSE_TYPES[self.pose_type], self.on_pose, "sensor")
         ros.subscribe("/trunks/detect", "std_msgs/msg/String", self.on_request, "reliable")
@@ -137,17 +110,6 @@ class TrunksNode:
         ros.log.info(f"trunks from {self.scan_topic} with poses on {self.pose_topic} ({self.pose_type}), trellis "
                      f"{cfg.trellis}; lidar mount xyz {xyz.tolist()} m, rpy {rpy.tolist()}° (parameters: no tf2_msgs); "
                      f"detecting when no scan came for {self.idle_s:g} s or on trunks/detect")
-
-    def _show_config(self, declared, cfg) -> None:
-        """Set the ``config.*`` parameters that :func:`rederived` changed, so ``ros2 param get`` shows what runs."""
-        from rclpy.parameter import Parameter
-
-        from pomona.ros.params import flatten
-
-        updates = [Parameter(f"config.{k}", value=v) for (k, v, _), (_, old, _) in zip(flatten(cfg), flatten(declared))
-                   if v != old]
-        if updates:
-            self.ros.node.set_parameters(updates)
 
     # -- inputs (executor thread) ------------------------------------------------------------------
     def on_scan(self, msg) -> None:

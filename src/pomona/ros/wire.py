@@ -24,7 +24,8 @@ from pomona.ros.runtime import RosUnavailable
 NODE_TYPES = (
     "sensor_msgs/msg/LaserScan", "sensor_msgs/msg/JointState", "sensor_msgs/msg/Imu", "nav_msgs/msg/Odometry",
     "nav_msgs/msg/Path", "geometry_msgs/msg/PoseArray", "geometry_msgs/msg/Twist", "geometry_msgs/msg/PointStamped",
-    "visualization_msgs/msg/MarkerArray", "std_msgs/msg/String",
+    "visualization_msgs/msg/MarkerArray", "std_msgs/msg/String", "geometry_msgs/msg/PoseStamped",
+    "sensor_msgs/msg/PointCloud2",
 )
 
 
@@ -51,3 +52,17 @@ def encode(msg: Any, msgtype: str) -> bytes:
     from pomona.io.typestore import get_typestore
 
     return bytes(get_typestore().serialize_cdr(msg, msgtype))
+
+
+def warm_decoder(msgtype: str) -> None:
+    """Build ``rosbags``' deserialiser of ``msgtype`` now rather than on the first message.
+
+    It takes about 0.1 s; on a best-effort topic at 180 Hz (queue depth 5) that stall
+    alone lost 12–17 encoder samples in a row (measured in ``tests/ros/test_navline_node.py``).
+    """
+    from rclpy.serialization import serialize_message
+
+    try:
+        decode(serialize_message(rclpy_type(msgtype)()), msgtype)
+    except Exception:  # noqa: BLE001 — an empty message may not decode; the deserialiser is built anyway
+        pass

@@ -188,13 +188,22 @@ class FrameAssembler:
 
     # ------------------------------------------------------------------ assembly
     def _motion_ready(self, end_ns: int) -> bool:
-        """Whether the wheel speeds (and IMU, once it has spoken) reach ``end_ns``: a lagging stream is waited for."""
+        """Whether the wheel speeds (and IMU, once it has spoken) reach ``end_ns``: a lagging stream is waited for.
+
+        The IMU must reach half its smoothing window past ``end_ns`` (the centred mean of the
+        last orientations needs them); otherwise a live frame could be made before the samples
+        a recording has (measured at 20°/s: 5·10⁻⁴ in k, 0.5 mm in b). Offline every sample is
+        there first, so this changes nothing there.
+        """
         wt, _ = self._wheels.arrays()
         if wt.size == 0:
             return not self.cfg.motion.enabled  # no wheels at all: fine only without motion compensation
         if wt[-1] < end_ns - 50_000_000:
             return False
         it, _ = self._imu.arrays()
+        half = int(0.5 * self.cfg.motion.imu_smoothing_s * 1e9) if self.cfg.motion.use_imu else 0
+        if half > 0:  # the smoothing window's last sample can still come until one lies beyond it
+            return it.size == 0 or it[-1] >= end_ns + half
         return it.size == 0 or it[-1] >= end_ns - 50_000_000
 
     def _emit_ready(self, scans_until_ns: int | None) -> list[AssembledFrame]:
