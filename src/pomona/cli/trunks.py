@@ -12,8 +12,6 @@ from pomona.cli.common import clean_errors
 
 app = typer.Typer(help="Tree trunks along orchard rows from a side-scanning lidar (seed 003).", no_args_is_help=True)
 
-CSV_HEADER = ("row", "x", "y")
-
 # --- the tree inventory (seed 003 §5.1), `pomona trunks inventory …` -------------------------------------------
 inventory_app = typer.Typer(help="Tree inventory: surveys matched to stable tree ids, SQLite or a database URL "
                                  "(seed 003 §5.1).", no_args_is_help=True)
@@ -149,8 +147,6 @@ def detect(
     pixel_model: Annotated[Optional[Path], typer.Option("--pixel-model", help="Trunk pixel classifier (.npz from `pomona trunks train-pixels`): fuse the image observation (§3.2.2, eq. 5); without it, lidar-only.")] = None,
 ) -> None:
     """Detect every trunk of the scanned rows (seed 003 §3; lidar + image with --pixel-model) and write them as CSV."""
-    import csv
-
     from pomona.config import load_config
     from pomona.trunks.pipeline import STAGES, TrunkPipelineConfig, detect_recording
 
@@ -158,12 +154,9 @@ def detect(
     cfg = load_config(TrunkPipelineConfig, config, sets)
     result, rows = detect_recording(input, cfg, scan_topic=scan_topic, pose_topic=pose_topic, odom_topic=odom_topic,
                                     base_frame=base_frame, pixel_model=pixel_model)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    with open(out, "w", newline="", encoding="utf-8") as fh:
-        w = csv.writer(fh)
-        w.writerow(CSV_HEADER)
-        for r, x, y in result.trunks:
-            w.writerow((int(r), f"{x:.4f}", f"{y:.4f}"))
+    from pomona.trunks.csvout import write_trunks_csv
+
+    write_trunks_csv(out, result.trunks)
     typer.echo(f"wrote {out}: {len(result.trunks)} trunks in {len(rows)} row pass(es), frame {result.frame}"
                + "".join(f"; row {i} skipped: {why}" for i, why in result.skipped)
                + (f"; image observation from {result.images_used} images" if result.image is not None else "; lidar-only"))

@@ -49,7 +49,6 @@ the idle period, as offline.
 
 from __future__ import annotations
 
-import csv
 import time
 import warnings
 from concurrent.futures import Future, ThreadPoolExecutor
@@ -65,7 +64,6 @@ from pomona.ros.trunks_buffer import POSE_TYPES, Snapshot, StreamBuffer, mount_m
 NAME = "pomona_trunks"
 TOPICS = {"/trunks/markers": "visualization_msgs/msg/MarkerArray", "/trunks/poses": "geometry_msgs/msg/PoseArray",
           "/trunks/summary": "std_msgs/msg/String"}
-CSV_HEADER = ("row", "x", "y")  # as `pomona trunks detect --out`
 
 
 class TrunksNode:
@@ -208,13 +206,10 @@ class TrunksNode:
     def _write_csv(self, result) -> None:
         if self.out is None:
             return
+        from pomona.trunks.csvout import write_trunks_csv
+
         try:
-            self.out.parent.mkdir(parents=True, exist_ok=True)
-            with open(self.out, "w", newline="", encoding="utf-8") as fh:
-                w = csv.writer(fh)
-                w.writerow(CSV_HEADER)
-                for r, x, y in result.trunks:
-                    w.writerow((int(r), f"{x:.4f}", f"{y:.4f}"))
+            write_trunks_csv(self.out, result.trunks)
         except OSError as exc:
             self.ros.log.error(f"cannot write {self.out}: {exc}")
 
