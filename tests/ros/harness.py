@@ -98,9 +98,9 @@ def recorded_odometry(path: str | Path, topic: str = "/odom") -> list[tuple[byte
 def start_node(args: list[str], log_dir: Path) -> subprocess.Popen:
     """``pomona ros <args>`` as a child process (same environment, its stderr to a log file)."""
     env = dict(os.environ, ROS_LOG_DIR=str(log_dir), PYTHONUNBUFFERED="1")
-    err = open(log_dir / "node.log", "w")
-    return subprocess.Popen([sys.executable, "-m", "pomona.cli.main", "ros", *args], stdout=err, stderr=subprocess.STDOUT,
-                            env=env)
+    with open(log_dir / "node.log", "w") as err:  # the child keeps its own descriptor
+        return subprocess.Popen([sys.executable, "-m", "pomona.cli.main", "ros", *args], stdout=err,
+                                stderr=subprocess.STDOUT, env=env)
 
 
 def stop_node(proc: subprocess.Popen, timeout: float = 10.0) -> int:

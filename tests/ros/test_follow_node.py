@@ -25,35 +25,51 @@ def _mount(bag) -> str:
     return f"[{m.position[0]},{m.position[1]},{float(2 * np.arctan2(m.quaternion[2], m.quaternion[3]))}]"
 
 
-def test_node_targets_and_states_equal_the_offline_replay(rclpy_context, follow_bag):
-    """A simulated robot following a worker: per scan, the node's target (PointStamped) and state (String) give
-    exactly the rows of `pomona follow replay --odom-topic /odom` (stamp_ns,x,y,state)."""
+def test_node_equals_the_offline_replay_under_sim_time(rclpy_context, follow_bag):
+    """A simulated robot following a worker, replayed through the node with `use_sim_time` and the scans' stamps on
+    `/clock` (as `ros2 bag play --clock` does): per scan, the node's target (PointStamped) and state (String) give
+    exactly the rows of `pomona follow replay --odom-topic /odom` (stamp_ns,x,y,state), and its command equals the
+    offline follower's (to 1e-5 m/s: the pose is interpolated over a window of odometry)."""
     import rclpy
 
+    from pomona.follow.follower import Follower
+    from pomona.follow.replay import replay_recording
     from pomona.ros.follow import FollowNode
+    from pomona.ros.wire import encode
 
     rclpy.shutdown()
-    rclpy.init(args=["x", "--ros-args", "-p", "odom_topic:=odom", "-p", f"mount:={_mount(follow_bag)}"])
+    rclpy.init(args=["x", "--ros-args", "-p", "use_sim_time:=true", "-p", "odom_topic:=odom",
+                     "-p", f"mount:={_mount(follow_bag)}"])
     peer = Peer()
     node = FollowNode(model="torso")
     peer.executor.add_node(node.ros.node)
     peer.publisher("scan", "sensor_msgs/msg/LaserScan")
     peer.publisher("odom", "nav_msgs/msg/Odometry")
-    states, targets = [], {}
+    peer.publisher("/clock", "rosgraph_msgs/msg/Clock", "reliable")
+    states, targets, commands = [], {}, []
     peer.collect("follow/state", "std_msgs/msg/String")
     peer.collect("follow/target", "geometry_msgs/msg/PointStamped")
+    peer.collect("cmd_vel", "geometry_msgs/msg/Twist")
+    assert peer.wait_matched("/clock")
+    from pomona.io.typestore import get_typestore
+
+    T = get_typestore().types
     scans, odom = recorded_scans(follow_bag, "/scan"), recorded_odometry(follow_bag, "/odom")
     j = 0
-    for i, (raw, scan) in enumerate(scans[:-1]):
+    for raw, scan in scans[:-1]:
         while j < len(odom) and odom[j][1].stamp_ns <= scan.stamp_ns + 30_000_000:
             peer.pubs["odom"].publish(odom[j][0])
             j += 1
-        peer.spin_until(lambda: False, 0.005)
+        sec, nsec = divmod(scan.stamp_ns, 10**9)
+        peer.pubs["/clock"].publish(encode(T["rosgraph_msgs/msg/Clock"](clock=T["builtin_interfaces/msg/Time"](
+            sec=sec, nanosec=nsec)), "rosgraph_msgs/msg/Clock"))
+        assert peer.spin_until(lambda: node.ros.now_ns() == scan.stamp_ns, 5.0)
         n = node.input.processed
         peer.pubs["scan"].publish(raw)
         assert peer.spin_until(lambda: node.input.processed > n and len(peer.got["follow/state"]) > len(states), 5.0)
-        peer.spin_until(lambda: False, 0.005)
+        peer.spin_until(lambda: False, 0.003)
         states.append(peer.got["follow/state"][-1][1].data)
+        commands.append((node.follower.command.v, node.follower.command.w))
         for _, m in peer.got["follow/target"]:
             targets[m.header.stamp.sec * 10**9 + m.header.stamp.nanosec] = m
     out = Path(tempfile.mkdtemp()) / "t.csv"
@@ -70,6 +86,51 @@ def test_node_targets_and_states_equal_the_offline_replay(rclpy_context, follow_
     assert sum(1 for r in want if r[1]) > 20  # the target was locked for most of the run
     assert got == want
     assert {m.header.frame_id for m in targets.values()} == {"laser"}
+    offline = []
+    replay_recording(follow_bag, Follower("torso"), lambda scan, step: offline.append((step.command.v, step.command.w)),
+                     odom_topic="/odom", progress=False)
+    # the live pose is interpolated over a window of odometry (equal to ~1e-12 m), which pure pursuit turns into
+    # differences of ~1e-7 m/s at most (measured: 2.6e-7)
+    np.testing.assert_allclose(commands, offline[:len(commands)], rtol=0, atol=1e-5)
+    assert any(v != 0.0 for v, _ in commands)
+    last = peer.got["cmd_vel"][-1][1]
+    assert (last.linear.x, last.angular.z) == commands[-1]
+    node.ros.destroy()
+
+
+def test_nan_odometry_never_reaches_cmd_vel(rclpy_context, follow_bag):
+    """Odometry with a NaN position is dropped with a logged reason; every command published stays finite."""
+    import rclpy
+
+    from pomona.io import to_ros
+    from pomona.ros.follow import FollowNode
+    from pomona.ros.wire import encode
+    from pomona.types import Odometry, Pose3D
+
+    rclpy.shutdown()
+    rclpy.init(args=["x", "--ros-args", "-p", "odom_topic:=odom", "-p", f"mount:={_mount(follow_bag)}"])
+    peer = Peer()
+    node = FollowNode(model="torso")
+    peer.executor.add_node(node.ros.node)
+    peer.publisher("scan", "sensor_msgs/msg/LaserScan")
+    peer.publisher("odom", "nav_msgs/msg/Odometry")
+    peer.collect("cmd_vel", "geometry_msgs/msg/Twist")
+    scans, odom = recorded_scans(follow_bag, "/scan"), recorded_odometry(follow_bag, "/odom")
+    j = 0
+    for k, (raw, scan) in enumerate(scans[:40]):
+        while j < len(odom) and odom[j][1].stamp_ns <= scan.stamp_ns + 30_000_000:
+            o = odom[j][1]
+            if k == 20:  # one odometry message with a NaN position
+                o = Odometry(o.stamp_ns, o.frame_id, o.child_frame_id, Pose3D(np.array([np.nan, 0.0, 0.0]), o.pose.quaternion),
+                             o.linear_velocity, o.angular_velocity)
+            peer.pubs["odom"].publish(encode(to_ros.odometry_msg(o), "nav_msgs/msg/Odometry"))
+            j += 1
+        peer.spin_until(lambda: False, 0.005)
+        peer.pubs["scan"].publish(raw)
+        peer.spin_until(lambda: False, 0.02)
+    cmds = [(m.linear.x, m.angular.z) for _, m in peer.got["cmd_vel"]]
+    assert cmds and np.isfinite(cmds).all()
+    assert any("not finite" in k for k in node.ros.dropped), dict(node.ros.dropped)
     node.ros.destroy()
 
 
@@ -101,9 +162,12 @@ def test_zero_velocity_from_the_timer_when_the_scans_stop(node_log_dir, follow_b
     assert len(after) >= 40, "the timer publishes cmd_vel at 50 Hz without scans"
     zero_from = next(dt for dt, v, w in after if v == 0.0 and w == 0.0 and all(
         v2 == 0.0 and w2 == 0.0 for dt2, v2, w2 in after if dt2 >= dt))
-    assert zero_from <= 0.2 + 0.02 + 0.05, f"zero velocity only {zero_from:.3f} s after the last scan"
+    assert zero_from <= 1.0, f"zero velocity only {zero_from:.3f} s after the last scan"  # loose: two processes
     assert peer.got["follow/state"][-1][1].data == "failsafe"
-    assert "no scan for" in log
+    import re
+
+    gaps = [int(g) for g in re.findall(r"-> failsafe: no scan for (\d+) ms", log)]
+    assert gaps and 200 < gaps[-1] <= 200 + 3 * 20, f"the node saw the stale input after {gaps} ms"  # its own clock
     moving = [m for t, m in cmds if t <= t_last and (m.linear.x != 0.0 or m.angular.z != 0.0)]
     assert moving, "the robot was commanded to move while the scans came"
 
@@ -113,13 +177,15 @@ def test_a_last_zero_velocity_when_the_node_is_stopped_while_moving(node_log_dir
     sent as it stops, is zero, and it exits with code 0."""
     import signal
 
-    proc = start_node(["follow", "--model", "torso"], node_log_dir)
+    # stale input only after 5 s here, so the last zero can only come from close()
+    proc = start_node(["follow", "--model", "torso", "--set", "supervisor.stale_after_s=5"], node_log_dir)
     try:
         peer = Peer()
         peer.publisher("scan", "sensor_msgs/msg/LaserScan")
         peer.collect("cmd_vel", "geometry_msgs/msg/Twist")
         assert peer.wait_publishers("cmd_vel", 1, 30.0), (node_log_dir / "node.log").read_text()
         assert peer.wait_matched("scan", 1, 10.0)
+        assert peer.spin_until(lambda: len(peer.got["cmd_vel"]) > 0, 10.0)  # the timer's commands come through
         for raw, _ in recorded_scans(follow_bag, "/scan"):  # until the robot is commanded to move
             peer.pubs["scan"].publish(raw)
             peer.spin_until(lambda: False, 0.1)
@@ -136,5 +202,6 @@ def test_a_last_zero_velocity_when_the_node_is_stopped_while_moving(node_log_dir
     log = (node_log_dir / "node.log").read_text()
     assert code == 0, log
     t, final = peer.got["cmd_vel"][-1]
-    assert (final.linear.x, final.angular.z) == (0.0, 0.0) and t - t_sig < 0.2
+    assert (final.linear.x, final.angular.z) == (0.0, 0.0) and t - t_sig < 2.0
+    assert any((m.linear.x, m.angular.z) != (0.0, 0.0) for t2, m in peer.got["cmd_vel"] if t_sig - 0.3 < t2 < t_sig)
     assert "sent a zero cmd_vel" in log

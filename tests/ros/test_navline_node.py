@@ -147,7 +147,7 @@ def test_node_lines_equal_the_offline_pipeline_and_bad_messages_are_dropped(roll
         reasons = dict(node.ros.dropped)
         assert sum(reasons.values()) == 3, reasons
         assert any("no finite position for joint 'lidar_roll'" in r for r in reasons), reasons
-        assert any("100 ranges" in r for r in reasons), reasons
+        assert any("# ranges but its angles" in r for r in reasons), reasons  # counted by kind (numbers out)
         assert any("cannot decode" in r for r in reasons), reasons
         # QoS: the scan (and every input) best effort, as drivers publish; results reliable
         for topic in INPUTS:

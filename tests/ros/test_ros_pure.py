@@ -105,8 +105,8 @@ def test_pose_gate_gives_the_offline_poses():
         now = when * 1e-9
         out = gate.add_scan(_Scan(v), now) if kind == "scan" else gate.add_odometry(_odom(t_odom[v], *path[v]))
         out += gate.expire(now)
-        got.update({s.stamp_ns: p for s, p in out})
-    got.update({s.stamp_ns: p for s, p in gate.expire(now + 1.0)})
+        got.update({s.stamp_ns: p for s, p, _ in out})
+    got.update({s.stamp_ns: p for s, p, _ in gate.expire(now + 1.0)})
     assert len(got) == len(t_scans) and len(gate) == 0
     for t in t_scans:
         want = offline.at(int(t))

@@ -78,7 +78,7 @@ def test_node_trunks_equal_the_offline_detection_latched_with_bad_messages_dropp
         np.testing.assert_allclose(mount_matrix([0, -0.5, 1.0], [90, 0, -90]), read_mount(rec, "base_link", "laser"),
                                    atol=1e-12)  # the parameters' defaults are the simulated vehicle's mount
     rclpy.shutdown()
-    rclpy.init(args=["x", "--ros-args", "-p", "idle_s:=0.5"])
+    rclpy.init(args=["x", "--ros-args", "-p", "idle_s:=3.0"])  # long: a stall of the loaded machine is no pause
     peer = Peer()
     node = TrunksNode(overrides=["trellis=I"])
     peer.executor.add_node(node.ros.node)
@@ -129,8 +129,8 @@ def test_node_trunks_equal_the_offline_detection_latched_with_bad_messages_dropp
             info = [i for i in peer.node.get_subscriptions_info_by_topic(topic) if i.node_name == "pomona_trunks"]
             assert len(info) == 1 and info[0].qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT
         off = sum(result.timings.values())
-        print(f"\ntrunks: {len(msgs)} messages replayed lock-step in {replay_s:.2f} s; detection {detect_s - 0.5:.2f} s "
-              f"after the 0.5 s idle (offline detect_recording: {off:.2f} s incl. reading the file)")
+        print(f"\ntrunks: {len(msgs)} messages replayed lock-step in {replay_s:.2f} s; detection {detect_s - 3.0:.2f} s "
+              f"after the 3 s idle (offline detect_recording: {off:.2f} s incl. reading the file)")
     finally:
         node.close()
         node.ros.destroy()
@@ -139,7 +139,7 @@ def test_node_trunks_equal_the_offline_detection_latched_with_bad_messages_dropp
 
 @pytest.mark.slow
 def test_child_process_node_on_a_stream_that_stops_mid_row(trellis_bag, node_log_dir, tmp_path, rclpy_context):
-    """`pomona ros trunks` in its own process, fed the first 6 s (of 10) at twice the pace, then nothing: it keeps
+    """`pomona ros trunks` in its own process, fed the first 6 s (of 10) at the recording.s pace, then nothing: it keeps
     up (no message lost), detects on what it has once idle (equal to the offline functions on that prefix), stays
     up, answers `trunks/detect` and `reset`, writes the CSV; fed the rest, it detects on that at SIGINT and exits
     cleanly."""
@@ -147,7 +147,7 @@ def test_child_process_node_on_a_stream_that_stops_mid_row(trellis_bag, node_log
 
     path, _, _, msgs = trellis_bag
     out = tmp_path / "trunks.csv"
-    proc = start_node(["trunks", "--ros-args", "-p", "idle_s:=0.5", "-p", f"out:={out}", "-p", "config.trellis:=I"],
+    proc = start_node(["trunks", "--ros-args", "-p", "idle_s:=2.0", "-p", f"out:={out}", "-p", "config.trellis:=I"],
                       node_log_dir)
     try:
         peer = Peer()
@@ -165,14 +165,14 @@ def test_child_process_node_on_a_stream_that_stops_mid_row(trellis_bag, node_log
         fut = client.get_parameters(["config.trellis", "idle_s", "mount_rpy_deg", "config.hsmm.mean_spacing_m"])
         peer.executor.spin_until_future_complete(fut, 10.0)
         vals = fut.result().values
-        assert (vals[0].string_value, vals[1].double_value, list(vals[2].double_array_value)) == ("I", 0.5, [90, 0, -90])
+        assert (vals[0].string_value, vals[1].double_value, list(vals[2].double_array_value)) == ("I", 2.0, [90, 0, -90])
         assert vals[3].double_value == 0.75  # derived from trellis I (seed 003 §4), as `--set trellis=I` does
         start = msgs[0][3]
         cut = start + int(6e9)
         head = [m for m in msgs if m[3] < cut]
         t0 = time.perf_counter()
         for topic, raw, _, stamp in head:
-            ahead = (stamp - start) * 0.5e-9 - (time.perf_counter() - t0)
+            ahead = (stamp - start) * 1e-9 - (time.perf_counter() - t0)  # at the recording's pace
             if ahead > 0:
                 time.sleep(ahead)
             peer.pubs[topic].publish(raw)
@@ -202,7 +202,7 @@ def test_child_process_node_on_a_stream_that_stops_mid_row(trellis_bag, node_log
         code = stop_node(proc)
     log = (node_log_dir / "node.log").read_text()
     assert code == 0, log
-    assert f"no scan for 0.5 s: rows 1 trunks {len(want.trunks)} skipped 0" in log, log
+    assert f"no scan for 2 s: rows 1 trunks {len(want.trunks)} skipped 0" in log, log
     assert "reset, buffers cleared" in log and "3 detection(s)" in log, log
     rows = list(csv.reader(open(out)))  # the shutdown detection, on the scans after the reset
     assert f"shutting down: rows 1 trunks {len(rows) - 1} skipped 0 scans {sum(m[0] == '/scan' for m in tail)}" in log

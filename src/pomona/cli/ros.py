@@ -18,7 +18,13 @@ Params = Annotated[Optional[Path], typer.Option("--params-file", help="A ROS 2 p
 
 
 def _ros_args(ctx: typer.Context, params_file: Optional[Path]) -> list[str]:
+    """The ROS arguments: everything from ``--ros-args`` on, plus ``--params-file``; anything else is an error."""
     args = list(ctx.args)
+    if args and args[0] != "--ros-args":
+        from pomona.errors import ConfigError
+
+        raise ConfigError(f"unknown option or argument {args[0]!r} (see --help; ROS arguments go after --ros-args, "
+                          "e.g. --ros-args -p odom_topic:=odom)")
     if params_file is not None:
         if not params_file.is_file():
             from pomona.errors import InputError
@@ -43,7 +49,7 @@ def _run(kind: str, ctx: typer.Context, params_file, **kwargs) -> None:
 def people(ctx: typer.Context,
            model: Annotated[Optional[str], typer.Option("--model", "-m", help="Model file, or shipped: torso, legs (default: legs).")] = None,
            config: Config = None, overrides: Sets = None, params_file: Params = None) -> None:
-    """Detect and track people on `scan`; publish people/detections, people/tracks, people/markers, people/counts."""
+    """Detect and track people on `scan`: people/detections, people/tracks, people/markers, people/counts (people/tracks_odom with odometry)."""
     _run("people", ctx, params_file, model=model, config_file=config, overrides=overrides)
 
 
@@ -82,10 +88,14 @@ def check() -> None:
     if not ok:
         typer.echo(why, err=True)
         raise typer.Exit(1)
-    import rclpy  # noqa: F401 — imported by ros_available already
+    from importlib.metadata import PackageNotFoundError, version
 
-    from importlib.metadata import version
+    try:
+        where = f"rclpy {version('ros-jazzy-rclpy')} (PyPI wheels)"
+    except PackageNotFoundError:
+        import rclpy
 
-    typer.echo(f"ROS 2 Jazzy front ends available: rclpy {version('ros-jazzy-rclpy')}, "
+        where = f"rclpy from {rclpy.__file__.rsplit('/rclpy/', 1)[0]} (a ROS installation)"
+    typer.echo(f"ROS 2 front ends available: {where}, "
                f"RMW {os.environ.get('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp (default)')}, "
                f"ROS_DOMAIN_ID {os.environ.get('ROS_DOMAIN_ID', '0')}")

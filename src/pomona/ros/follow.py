@@ -2,11 +2,15 @@
 
 The node runs :class:`~pomona.follow.follower.Follower` — the object ``pomona follow
 replay`` runs over a recording: ``on_scan(scan, pose, received)`` per scan, with
-the node's clock as the receive time, and ``tick(now)`` from a timer at
+the scan's arrival on the node's clock (ROS time; under ``use_sim_time`` the replayed
+``/clock``, which makes a replay through the node equal ``pomona follow replay``) as the
+receive time, and ``tick(now)`` from a timer at
 ``control_rate`` (50 Hz). The timer publishes the command in force on ``cmd_vel``
 every period, so **zero velocity goes out when no scan arrived for more than
 200 ms** (``config.supervisor.stale_after_s``), even though no scan arrives to
-trigger it.
+trigger it. A non-finite command is never sent (zero instead), and a failing tick sends
+zero. The base should still have its own ``cmd_vel`` timeout: if this process dies,
+nothing more is sent.
 
 =====================  ==============================  =================================================
 topic                  type                            content
@@ -59,24 +63,20 @@ class FollowNode:
         self._state = None
         self._n_transitions = 0
         self.input = ScanInput(ros, self.on_scan)
-        ros.node.create_timer(1.0 / rate, self.on_timer)
+        ros.timer(1.0 / rate, self.on_timer, on_error=self.fail_safe)
         ros.log.info(f"following on {self.input.scan_topic} with model {model!r}; cmd_vel at {rate:g} Hz")
 
-    def on_scan(self, scan: LaserScan, pose: np.ndarray | None) -> None:
-        """Run the follower on one scan; publish the command, target, state and transitions."""
-        from pomona.io import to_ros
-        from pomona.io.typestore import get_typestore
+    def on_scan(self, scan: LaserScan, pose: np.ndarray | None, arrived_ns: int) -> None:
+        """Run the follower on one scan (received at ``arrived_ns``, node clock); publish command, target, state."""
+        from pomona.viz.scene_msgs import target_point
 
-        types = get_typestore().types
-        now = self.ros.now_ns()
-        self.follower.tick(now)
-        step = self.follower.on_scan(scan, pose, now)
+        self.follower.tick(arrived_ns)
+        step = self.follower.on_scan(scan, pose, arrived_ns)
         self.frame = scan.frame_id
         self._publish_command(step.command)
         if step.target_xy is not None:
-            point = to_ros.point_msg([float(step.target_xy[0]), float(step.target_xy[1]), 0.0])
-            self.ros.write("/follow/target", scan.stamp_ns, types["geometry_msgs/msg/PointStamped"](
-                header=to_ros.header_msg(max(scan.stamp_ns, 0), scan.frame_id), point=point))
+            self.ros.write("/follow/target", scan.stamp_ns, target_point(
+                max(scan.stamp_ns, 0), scan.frame_id, float(step.target_xy[0]), float(step.target_xy[1])))
         self._publish_state(force=True)
 
     def on_timer(self) -> None:
@@ -84,23 +84,34 @@ class FollowNode:
         self._publish_command(self.follower.tick(self.ros.now_ns()))
         self._publish_state(force=False)
 
+    def fail_safe(self) -> None:
+        """Zero velocity after a failure in the control tick (:meth:`PomonaNode.timer`'s ``on_error``)."""
+        from pomona.follow.states import STOPPED
+
+        self.follower.command = STOPPED
+        self._publish_command(STOPPED)
+
     def _publish_command(self, cmd) -> None:
         from pomona.io import to_ros
 
-        self.ros.write("/cmd_vel", 0, to_ros.twist_msg(float(cmd.v), float(cmd.w)))
+        v, w = float(cmd.v), float(cmd.w)
+        if not (math.isfinite(v) and math.isfinite(w)):  # never send a non-finite command: stop instead
+            self.ros.warn("non-finite command", f"the follower gave a non-finite command (v {v}, w {w}): sending zero")
+            v = w = 0.0
+        self.ros.write("/cmd_vel", 0, to_ros.twist_msg(v, w))
 
     def _publish_state(self, force: bool) -> None:
-        from pomona.io.typestore import get_typestore
+        from pomona.viz.scene_msgs import state_string
 
-        String = get_typestore().types["std_msgs/msg/String"]
         sup = self.follower.supervisor
         for tr in sup.transitions[self._n_transitions:]:
-            self.ros.write("/follow/transitions", 0, String(data=f"{tr.old.value} -> {tr.new.value}: {tr.reason}"))
+            self.ros.write("/follow/transitions", 0, state_string(f"{tr.old.value} -> {tr.new.value}: {tr.reason}"))
             self.ros.log.info(f"{tr.old.value} -> {tr.new.value}: {tr.reason}")
-        self._n_transitions = len(sup.transitions)
+        del sup.transitions[:]  # published and logged: a node running for days keeps none
+        self._n_transitions = 0
         if force or sup.state is not self._state:
             self._state = sup.state
-            self.ros.write("/follow/state", 0, String(data=sup.state.value))
+            self.ros.write("/follow/state", 0, state_string(sup.state.value))
 
     def close(self) -> None:
         """Publish a last zero command (the node is stopping)."""
@@ -108,6 +119,7 @@ class FollowNode:
 
         try:
             self._publish_command(STOPPED)
-            self.ros.log.info("stopping: sent a zero cmd_vel")
+            acked = self.ros.flush("/cmd_vel")  # reliable: delivered before the publisher goes
+            self.ros.log.info("stopping: sent a zero cmd_vel" + ("" if acked else " (not acknowledged within 0.5 s)"))
         except Exception as exc:  # noqa: BLE001 — the context may be gone when the node is used without run_node
             self.ros.log.warning(f"could not send the last zero cmd_vel ({exc})")

@@ -60,12 +60,21 @@ def run_node(kind: str, ros_args: Sequence[str] = (), **kwargs: Any) -> dict:
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
     from rclpy.signals import SignalHandlerOptions
 
-    rclpy.init(args=["pomona"] + list(ros_args), signal_handler_options=SignalHandlerOptions.NO)
+    try:
+        rclpy.init(args=["pomona"] + list(ros_args), signal_handler_options=SignalHandlerOptions.NO)
+    except Exception as exc:  # noqa: BLE001 — rclpy raises RCLError (and others) for bad ROS arguments
+        raise ConfigError(f"rclpy could not start with the ROS arguments {' '.join(ros_args)}: "
+                          f"{type(exc).__name__}: {' '.join(str(exc).split())}") from None
     old_term = signal.signal(signal.SIGTERM, _interrupt)
     node = None
     try:
         node = make_node(kind, **kwargs)
-        executor = SingleThreadedExecutor()
+        import os
+        if os.environ.get("POMONA_ROS_EXECUTOR") == "events":
+            from rclpy.experimental import EventsExecutor
+            executor = EventsExecutor()
+        else:
+            executor = SingleThreadedExecutor()
         executor.add_node(node.ros.node)
         try:
             while rclpy.ok():

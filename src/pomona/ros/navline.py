@@ -76,6 +76,9 @@ KB_TOPIC = "/rows/navline_kb"
 CLOUD_TOPICS = ("/rows/cloud", "/rows/ground", "/rows/trunks")
 
 
+MAX_PENDING = 3  # frames waiting for the estimator (8 s sweeps; one takes ~30 ms)
+
+
 def kb_text(result) -> str:
     """``stamp_ns,k,b,status`` of one frame result (seed 004 eq. 30's line ``y = k·x + b`` in O3d; exact floats)."""
     k, b = (math.nan, math.nan) if result.line is None else (float(result.line.k), float(result.line.b))
@@ -135,7 +138,7 @@ class NavLineNode:
         if cfg.motion.use_imu:
             ros.subscribe(cfg.imu_topic, "sensor_msgs/msg/Imu", self.on_imu, "sensor")
         self._tf_lever(lever)
-        ros.node.create_timer(0.1, self.on_timer)
+        ros.timer(0.1, self.on_timer)
         span = cfg.assembly.min_sweep_deg
         ros.log.info(f"navigation line from {cfg.scan_topic} rolled by {cfg.servo_topic} (joint {cfg.servo_joint!r}), "
                      f"wheels {cfg.wheels_topic}" + (f", IMU {cfg.imu_topic}" if cfg.motion.use_imu else "")
@@ -213,9 +216,15 @@ class NavLineNode:
 
     # -- frames (worker thread: the estimator is touched only there) ------------------------------
     def _submit(self, frames) -> None:
+        """Queue frames for the worker; beyond ``MAX_PENDING`` waiting frames, new ones are dropped (logged):
+        each holds a whole sweep's cloud, and a line late by several sweeps is of no use to the robot."""
         with self._lock:
             self._pending = [f for f in self._pending if not f.done()]
-            self._pending += [self._pool.submit(self._process, frame) for frame in frames]
+            for frame in frames:
+                if len(self._pending) >= MAX_PENDING:
+                    self.ros.drop("frames", f"the estimator is {len(self._pending)} frames behind: a frame was skipped")
+                    continue
+                self._pending.append(self._pool.submit(self._process, frame))
 
     def _process(self, frame) -> None:
         from pomona.io.typestore import get_typestore

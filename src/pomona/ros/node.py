@@ -21,6 +21,7 @@ publish them; results are reliable (depth 10); ``/tf_static`` is transient-local
 
 from __future__ import annotations
 
+import re
 import time
 import warnings
 from collections import Counter
@@ -35,11 +36,20 @@ from pomona.ros.wire import decode, encode, rclpy_type, warm_decoder
 
 M = TypeVar("M", bound=BaseModel)
 WARN_EVERY_S = 5.0  # a repeated drop reason is logged at most this often (each new reason at once)
+_NUMBERS = re.compile(r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?|nan|inf")
+
+
+def reason_key(reason: str) -> str:
+    """A drop reason without its numbers: the key its count and log throttling go by (bounded in practice)."""
+    return _NUMBERS.sub("#", reason)
+
+
+ABSOLUTE = ("/tf", "/tf_static", "/clock")  # global by convention: never namespaced
 
 
 def topic_name(topic: str) -> str:
-    """A bag topic as a node-relative ROS name: ``/people/tracks`` → ``people/tracks``."""
-    return topic.lstrip("/")
+    """A bag topic as a node-relative ROS name: ``/people/tracks`` → ``people/tracks`` (``/tf_static`` stays global)."""
+    return topic if topic in ABSOLUTE else topic.lstrip("/")
 
 
 def qos(kind: str) -> Any:
@@ -66,8 +76,15 @@ class PomonaNode:
         self.log = self.node.get_logger()
         self.dropped: Counter[str] = Counter()
         self.received: Counter[str] = Counter()
-        self._pubs: dict[str, tuple[Any, str]] = {}
+        self._pubs: dict[str, tuple[Any, str, bool]] = {}
         self._warned: dict[str, float] = {}
+        # the pipelines' warnings (a tracker reset on a clock jump …) go to the ROS log, from any thread
+        self._showwarning = warnings.showwarning
+        warnings.showwarning = self._show_warning
+
+    def _show_warning(self, message, category, filename, lineno, file=None, line=None) -> None:
+        text = f"{category.__name__}: {message}"
+        self.warn(reason_key(text), text)
 
     # -- parameters -------------------------------------------------------------------------------
     def param(self, name: str, default: Any, description: str = "") -> Any:
@@ -123,22 +140,34 @@ class PomonaNode:
                 self.drop(name, f"cannot decode {msgtype} ({type(exc).__name__}: {exc})")
                 return
             try:
-                with warnings.catch_warnings(record=True) as caught:
-                    warnings.simplefilter("always")
-                    handler(msg)
+                handler(msg)
             except Exception as exc:  # noqa: BLE001 — a bad message must not kill the node
                 self.drop(name, str(exc) or type(exc).__name__)
-                return
-            for w in caught:  # the pipelines' warnings (a tracker reset …) go to the ROS log
-                self.warn(f"{w.category.__name__}: {str(w.message)[:40]}", f"{w.category.__name__}: {w.message}")
 
         return self.node.create_subscription(rclpy_type(msgtype), name, callback, qos(kind), raw=True)
 
     def drop(self, topic: str, reason: str) -> None:
-        """Count a dropped message and log why (each reason at once, then at most every 5 s)."""
-        self.dropped[reason] += 1
-        n = self.dropped[reason]
-        self.warn(reason, f"dropped a message on {topic}: {reason}" + (f" ({n} so far)" if n > 1 else ""))
+        """Count a dropped message and log why (each kind of reason at once, then at most every 5 s)."""
+        key = reason_key(reason)
+        self.dropped[key] += 1
+        n = self.dropped[key]
+        self.warn(key, f"dropped a message on {topic}: {reason}" + (f" ({n} of this kind so far)" if n > 1 else ""))
+
+    def timer(self, period_s: float, callback: Callable[[], None], on_error: Callable[[], None] | None = None) -> Any:
+        """A timer whose callback's exceptions are logged (throttled) instead of ending the node's spin.
+
+        ``on_error`` runs after a failure (the follow node publishes zero velocity there).
+        """
+        def guarded() -> None:
+            try:
+                callback()
+            except Exception as exc:  # noqa: BLE001 — a failing timer must not stop the node
+                text = f"timer {getattr(callback, '__name__', 'callback')} failed: {type(exc).__name__}: {exc}"
+                self.warn(reason_key(text), text)
+                if on_error is not None:
+                    on_error()
+
+        return self.node.create_timer(period_s, guarded)
 
     def warn(self, key: str, text: str) -> None:
         """Log ``text`` as a warning, at most every 5 s per ``key``."""
@@ -162,10 +191,19 @@ class PomonaNode:
         if entry is not None and (entry[2] or entry[0].get_subscription_count() > 0):
             entry[0].publish(encode(msg, entry[1]))
 
+    def flush(self, topic: str, timeout_s: float = 0.5) -> bool:
+        """Wait until the subscribers acknowledged what was published on ``topic`` (before the node goes away)."""
+        from rclpy.duration import Duration
+
+        entry = self._pubs.get(topic)
+        return entry is None or entry[0].wait_for_all_acked(Duration(nanoseconds=int(timeout_s * 1e9)))
+
     def now_ns(self) -> int:
         """The node's clock (ROS time: sim time under ``use_sim_time``) in nanoseconds."""
         return int(self.node.get_clock().now().nanoseconds)
 
     def destroy(self) -> None:
-        """Destroy the underlying node."""
+        """Destroy the underlying node (and give the warnings back to Python)."""
+        if warnings.showwarning == self._show_warning:
+            warnings.showwarning = self._showwarning
         self.node.destroy_node()

@@ -55,8 +55,8 @@ class PeopleNode:
         ros.log.info(f"tracking people on {self.input.scan_topic} with model {model!r}"
                      + (f" in the frame of {self.input.odom_topic}" if self.input.odom_topic else " (static sensor)"))
 
-    def on_scan(self, scan: LaserScan, pose: np.ndarray | None) -> None:
-        """Track one scan and publish its results."""
+    def on_scan(self, scan: LaserScan, pose: np.ndarray | None, arrived_ns: int = 0) -> None:
+        """Track one scan and publish its results (``arrived_ns`` unused: tracking goes by the scan's stamp)."""
         from pomona.io import to_ros
         from pomona.io.typestore import get_typestore
 

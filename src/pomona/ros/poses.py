@@ -51,6 +51,11 @@ class LivePoses:
             self._t.popleft()
             self._p.popleft()
 
+    def clear(self) -> None:
+        """Forget every odometry message (the stream started again)."""
+        self._t.clear()
+        self._p.clear()
+
     @property
     def newest_ns(self) -> int | None:
         """Stamp of the newest odometry buffered (None before the first)."""
@@ -96,7 +101,7 @@ class PoseGate:
     """Scans waiting for their pose: each comes out once :class:`LivePoses` can answer as offline.
 
     ``add_scan`` / ``add_odometry`` / ``expire`` return the scans now resolved, in arrival
-    order, as ``(scan, pose)``; ``pose`` None means the scan has no pose (outside the
+    order, as ``(scan, pose, arrived_s)``; ``pose`` None means the scan has no pose (outside the
     odometry by more than the tolerance) and must be skipped, as offline. ``poses``
     None (a static sensor) passes every scan straight through with pose None.
     ``max_pending`` bounds the queue: beyond it the oldest scan is resolved at once.
@@ -112,40 +117,40 @@ class PoseGate:
         """Whether there are no poses (static sensor)."""
         return self.poses is None
 
-    def add_scan(self, scan: Any, arrived_s: float) -> list[tuple[Any, np.ndarray | None]]:
-        """Queue ``scan`` (received at monotonic ``arrived_s``); the scans resolved now."""
+    def add_scan(self, scan: Any, arrived_s: float) -> list[tuple[Any, np.ndarray | None, float]]:
+        """Queue ``scan`` (received at ``arrived_s``, the clock of :meth:`expire`); the scans resolved now."""
         if self.poses is None:
-            return [(scan, None)]
+            return [(scan, None, arrived_s)]
         self._pending.append((scan, arrived_s))
         out = self._ready()
         while len(self._pending) > self.max_pending:
-            old, _ = self._pending.popleft()
-            out.append((old, self.poses.at(old.stamp_ns)))
+            old, t = self._pending.popleft()
+            out.append((old, self.poses.at(old.stamp_ns), t))
         return out
 
-    def add_odometry(self, od: Odometry) -> list[tuple[Any, np.ndarray | None]]:
+    def add_odometry(self, od: Odometry) -> list[tuple[Any, np.ndarray | None, float]]:
         """Buffer one odometry message; the scans resolved now."""
         if self.poses is None:
             return []
         self.poses.add(od)
         return self._ready()
 
-    def expire(self, now_s: float) -> list[tuple[Any, np.ndarray | None]]:
+    def expire(self, now_s: float) -> list[tuple[Any, np.ndarray | None, float]]:
         """Resolve the scans that waited longer than the tolerance (clipped pose or None)."""
         out = self._ready()
         if self.poses is None:
             return out
         wait = self.poses.tolerance_ns * 1e-9
         while self._pending and now_s - self._pending[0][1] > wait:
-            scan, _ = self._pending.popleft()
-            out.append((scan, self.poses.at(scan.stamp_ns)))
+            scan, t = self._pending.popleft()
+            out.append((scan, self.poses.at(scan.stamp_ns), t))
         return out
 
-    def _ready(self) -> list[tuple[Any, np.ndarray | None]]:
+    def _ready(self) -> list[tuple[Any, np.ndarray | None, float]]:
         out = []
         while self._pending and self.poses is not None and self.poses.ready(self._pending[0][0].stamp_ns):
-            scan, _ = self._pending.popleft()
-            out.append((scan, self.poses.at(scan.stamp_ns)))
+            scan, t = self._pending.popleft()
+            out.append((scan, self.poses.at(scan.stamp_ns), t))
         return out
 
     def __len__(self) -> int:

@@ -14,12 +14,15 @@ Parameters (declared on the node):
 ==================  =================  ===============================================================
 
 The pose rule is the offline one (:mod:`pomona.ros.poses`); a scan that fails the
-checks of :mod:`pomona.ros.checks` is dropped with a logged reason.
+checks of :mod:`pomona.ros.checks` is dropped with a logged reason, and so is odometry
+with a non-finite pose or stamp. ``handle(scan, pose, arrived_ns)`` gets the scan's
+arrival on the node's clock (ROS time), also when the scan waited for its odometry:
+the follow node's stale-input rule goes by it. An exception in ``handle`` drops that
+scan (logged), never the node.
 """
 
 from __future__ import annotations
 
-import time
 from collections.abc import Callable
 
 import numpy as np
@@ -30,7 +33,7 @@ from pomona.ros.node import PomonaNode
 from pomona.ros.poses import LivePoses, PoseGate, TfMount
 from pomona.types import LaserScan
 
-Handler = Callable[[LaserScan, "np.ndarray | None"], None]
+Handler = Callable[[LaserScan, "np.ndarray | None", int], None]  # scan, pose, arrival (node clock, ns)
 
 
 class ScanInput:
@@ -51,13 +54,14 @@ class ScanInput:
         self.poses = LivePoses(tol) if self.odom_topic else None
         self.gate = PoseGate(self.poses)
         self.tf = None
+        self._child = ""  # the odometry's child frame (base_frame when it gives none)
         self.skipped_no_pose = 0
         self.processed = 0
         ros.subscribe(self.scan_topic, "sensor_msgs/msg/LaserScan", self._on_scan, "sensor")
         if self.poses is not None:
             ros.subscribe(self.odom_topic, "nav_msgs/msg/Odometry", self._on_odom, "sensor")
             self._subscribe_tf_static()
-            ros.node.create_timer(0.05, self._expire)
+            ros.timer(0.05, self._expire)
 
     def _subscribe_tf_static(self) -> None:
         from pomona.ros.runtime import RosUnavailable
@@ -71,7 +75,9 @@ class ScanInput:
                               "the 'mount' parameter")
 
     def _mount(self, od_child: str, scan_frame: str) -> np.ndarray | None:
-        if not od_child or od_child.lstrip("/") == scan_frame.lstrip("/"):
+        """base → laser ``(x, y, yaw)`` as offline: none when the odometry's child is the scan frame itself."""
+        od_child = od_child or self.base_frame
+        if od_child.lstrip("/") == scan_frame.lstrip("/"):
             return None
         if self.tf is not None and not self.mount_param.any():
             found = self.tf.lookup(od_child, scan_frame)
@@ -85,25 +91,41 @@ class ScanInput:
         if bad > 0.5:
             self.ros.warn("invalid beams", f"{bad:.0%} of the beams of a scan on {self.scan_topic} are invalid "
                           "(NaN, inf or out of range); they are masked")
-        self._run(self.gate.add_scan(scan, time.monotonic()))
+        self._update_mount()
+        self._run(self.gate.add_scan(scan, self.ros.now_ns() * 1e-9))
 
     def _on_odom(self, msg) -> None:
         od = odometry_from_msg(msg)
-        if self.poses is not None and self.intake.first is not None:
-            self.poses.mount = self._mount(od.child_frame_id, self.intake.first.frame_id)
+        p = od.pose.position
+        if not (np.isfinite(p).all() and np.isfinite(od.pose.quaternion).all()):
+            raise ValueError(f"Odometry pose is not finite (position {np.round(p, 3).tolist()})")
+        if self.poses is not None and self.poses.newest_ns is not None and od.stamp_ns < self.poses.newest_ns - 10**9:
+            self.ros.log.warning(f"odometry went back {(self.poses.newest_ns - od.stamp_ns) * 1e-9:.1f} s "
+                                 "(a clock reset or a replay started again): the pose buffer starts anew")
+            self.poses.clear()
+        self._child = od.child_frame_id
+        self._update_mount()
         self._run(self.gate.add_odometry(od))
 
+    def _update_mount(self) -> None:
+        """Set the mount once both the first scan and an odometry message (its child frame) are known."""
+        if self.poses is not None and self.intake.first is not None and (self._child or self.poses.newest_ns is not None):
+            self.poses.mount = self._mount(self._child, self.intake.first.frame_id)
+
     def _expire(self) -> None:
-        self._run(self.gate.expire(time.monotonic()))
+        self._run(self.gate.expire(self.ros.now_ns() * 1e-9))
 
     def _run(self, ready) -> None:
-        for scan, pose in ready:
+        for scan, pose, arrived_s in ready:
             if self.poses is not None and pose is None:
                 self.skipped_no_pose += 1
                 self.ros.drop(self.scan_topic, f"no odometry pose within {self.poses.tolerance_ns * 1e-9:g} s of the scan")
                 continue
             self.processed += 1
-            self.handle(scan, pose)
+            try:
+                self.handle(scan, pose, int(round(arrived_s * 1e9)))
+            except Exception as exc:  # noqa: BLE001 — one scan's failure must not lose the others or the node
+                self.ros.drop(self.scan_topic, f"{type(exc).__name__}: {exc}")
 
     @property
     def frame(self) -> str:

@@ -50,7 +50,6 @@ the idle period, as offline.
 from __future__ import annotations
 
 import time
-import warnings
 from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
 
@@ -88,6 +87,9 @@ class TrunksNode:
         rpy = vector_param(p("mount_rpy_deg", [90.0, 0.0, -90.0], "lidar mount base_link → laser: roll, pitch, "
                              "yaw (deg)"), "mount_rpy_deg", "roll, pitch, yaw")
         self.mount = mount_matrix(xyz, rpy)
+        if xyz.tolist() == [0.0, -0.5, 1.0] and rpy.tolist() == [90.0, 0.0, -90.0]:
+            ros.log.warning("mount_xyz / mount_rpy_deg are the defaults, the simulated vehicle's lidar mount: set them "
+                            "to your robot's base_link → laser, or the trunks are placed wrongly")
         self.idle_s = float(p("idle_s", 2.0, "s without a scan: detect on everything buffered (<= 0: never)"))
         self.buffer = StreamBuffer(int(p("max_scans", 100_000, "scans kept (the oldest go beyond)")),
                                    int(p("max_poses", 200_000, "poses kept (the oldest go beyond)")))
@@ -104,7 +106,7 @@ class TrunksNode:
         ros.subscribe(self.scan_topic, "sensor_msgs/msg/LaserScan", self.on_scan, "sensor")
         ros.subscribe(self.pose_topic, POSE_TYPES[self.pose_type], self.on_pose, "sensor")
         ros.subscribe("/trunks/detect", "std_msgs/msg/String", self.on_request, "reliable")
-        ros.node.create_timer(0.1, self.on_timer)
+        ros.timer(0.1, self.on_timer)
         ros.log.info(f"trunks from {self.scan_topic} with poses on {self.pose_topic} ({self.pose_type}), trellis "
                      f"{cfg.trellis}; lidar mount xyz {xyz.tolist()} m, rpy {rpy.tolist()}° (parameters: no tf2_msgs); "
                      f"detecting when no scan came for {self.idle_s:g} s or on trunks/detect")
@@ -159,22 +161,18 @@ class TrunksNode:
 
         t0 = time.perf_counter()
         try:
-            with warnings.catch_warnings(record=True) as caught:
-                warnings.simplefilter("always")
-                scans = scans_in_span(snap.scans, snap.t)
-                if not scans:
-                    raise InputError(f"no scans inside the poses' time span ({len(snap.t)} poses)", topic=self.scan_topic)
-                cloud, _, rows = assemble_scans(scans, snap.t, snap.xyyaw, self.mount, snap.frame, self.cfg.assemble,
-                                                topic=self.scan_topic)
-                result = detect_trunks(rows, self.cfg, frame=cloud.frame)
+            scans = scans_in_span(snap.scans, snap.t)  # warnings go to the ROS log (PomonaNode)
+            if not scans:
+                raise InputError(f"no scans inside the poses' time span ({len(snap.t)} poses)", topic=self.scan_topic)
+            cloud, _, rows = assemble_scans(scans, snap.t, snap.xyyaw, self.mount, snap.frame, self.cfg.assemble,
+                                            topic=self.scan_topic)
+            result = detect_trunks(rows, self.cfg, frame=cloud.frame)
         except InputError as exc:
             self.ros.log.warning(f"{why}: no trunks: {exc}")
             return None
         except Exception as exc:  # noqa: BLE001 — a failed detection must not stop the node
             self.ros.log.error(f"{why}: detection failed: {type(exc).__name__}: {exc}")
             return None
-        for w in caught:
-            self.ros.warn(f"{w.category.__name__}: {str(w.message)[:40]}", f"{w.category.__name__}: {w.message}")
         self.result, self.detections = result, self.detections + 1
         summary = (f"rows {len(rows) - len(result.skipped)} trunks {len(result.trunks)} skipped {len(result.skipped)} "
                    f"scans {len(snap.scans)} poses {len(snap.t)}")
