@@ -4,6 +4,8 @@ For each node, on the real leg_tracker bags (and a simulated following run for
 ``follow``), the node runs as ``pomona ros <node>`` in its own process and this script's
 rclpy peer publishes the scans over Fast DDS (loopback):
 
+* **in the node**: the node's own time per scan (decode, checks, pipeline, messages,
+  publishing), which it logs when it stops;
 * **latency**: one scan at a time (lockstep), from ``publish()`` to the arrival of the
   node's last message for that scan, with the result topics subscribed (``people``) and
   with the MarkerArray too, as a viewer would (``people+markers``; a topic nobody
@@ -14,6 +16,11 @@ rclpy peer publishes the scans over Fast DDS (loopback):
 * **sustained rate**: the scans published at a fixed rate, 300 per rate; the highest
   rate at which the node answered every scan (sensor-data QoS: best effort, depth 5,
   so a node that falls behind loses scans).
+
+and the **floor** of any Python ROS 2 node here, measured the same way on
+``ros_echo.py`` (a raw LaserScan in, a short String out): DDS both ways plus rclpy's
+executor; each row with the executor named (``single``, the nodes' default, or ``events``).
+It also prints the front end's own cost in this process, without DDS.
 
 Run inside the loopback-only namespace, on a quiet machine::
 
@@ -69,18 +76,128 @@ OUTPUTS = {  # the topics a node publishes per scan (the last one answers); `mar
 }
 
 
-def node_run(kind: str, model: str, scans, log_dir: Path) -> tuple[np.ndarray, dict]:
-    """Latencies (ms) in lockstep, then the answered fraction per publishing rate."""
-    proc = start_node([kind.split("+")[0], "--model", model], log_dir)
+def echo_ms(executor: str, scans) -> np.ndarray:
+    """Lockstep latencies (ms) of ``ros_echo.py``: a raw LaserScan in, a String out — DDS both ways + rclpy."""
+    import os
+    import subprocess
+
+    proc = subprocess.Popen([sys.executable, str(ROOT / "benchmarks" / "ros_echo.py"), "--executor", executor],
+                            env=dict(os.environ), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
-        peer = Peer("bench_peer")
+        peer = Peer("bench_echo_peer")
         peer.publisher("scan", "sensor_msgs/msg/LaserScan")
-        for topic, typ in OUTPUTS[kind]:
-            peer.collect(topic, typ)
-        answer = OUTPUTS[kind][-1][0]
-        if not peer.wait_publishers(answer, 1, 60.0) or not peer.wait_matched("scan", 1, 10.0):
-            raise RuntimeError((log_dir / "node.log").read_text())
+        peer.collect("echo", "std_msgs/msg/String")
+        if not peer.wait_publishers("echo", 1, 30.0) or not peer.wait_matched("scan", 1, 10.0):
+            raise RuntimeError("the echo node did not come up")
         peer.spin_until(lambda: False, 0.5)
+        lat = []
+        for raw, _ in scans:
+            n = len(peer.got["echo"])
+            t = time.perf_counter()
+            peer.pubs["scan"].publish(raw)
+            if not peer.spin_until(lambda: len(peer.got["echo"]) > n, 5.0):
+                raise RuntimeError("no echo")
+            lat.append(peer.got["echo"][-1][0] - t)
+        peer.destroy()
+    finally:
+        stop_node(proc)
+    return np.array(lat) * 1e3
+
+
+def decode_us(scans) -> tuple[float, float]:
+    """Median µs to deserialise one LaserScan: rosbags (what the nodes use) and rclpy's own."""
+    from rclpy.serialization import deserialize_message
+    from sensor_msgs.msg import LaserScan
+
+    from pomona.ros.wire import decode
+
+    raws = [raw for raw, _ in scans]
+    out = []
+    for f in (lambda r: decode(r, "sensor_msgs/msg/LaserScan"), lambda r: deserialize_message(r, LaserScan)):
+        ts = []
+        for r in raws * 5:
+            t = time.perf_counter()
+            f(r)
+            ts.append(time.perf_counter() - t)
+        out.append(float(np.median(ts)) * 1e6)
+    return out[0], out[1]
+
+
+class _Drop:
+    """A sink that keeps nothing (the messages are built and serialised for nobody)."""
+
+    def write(self, topic, stamp_ns, msg) -> None:
+        """Drop."""
+
+
+def frontend_ms(scans, pause_s: float = 0.002) -> tuple[float, float]:
+    """Median ms per scan in this process, paced like lockstep: the offline tracker alone, and with the people node's
+    front end around it (decode, checks, conversion, building and serialising the results), without DDS."""
+    from pomona.ros.checks import ScanIntake
+    from pomona.ros.wire import decode, encode
+    from pomona.tracking.outputs import TOPICS, write_track_messages
+    from pomona.tracking.pipeline import PeopleTracker
+
+    class Encode:
+        def write(self, topic, stamp_ns, msg) -> None:
+            if topic != "/scan":
+                encode(msg, TOPICS[topic])
+
+    out = []
+    for front in (False, True):
+        tracker, intake, ts = PeopleTracker("legs"), ScanIntake(), []
+        for raw, scan in scans:
+            time.sleep(pause_s)
+            t = time.perf_counter()
+            if front:
+                s = intake.take(decode(raw, "sensor_msgs/msg/LaserScan"))
+                f = tracker.update(s, None)
+                write_track_messages(Encode(), s, f, f.confirmed())
+            else:
+                tracker.update(scan, None)
+            ts.append(time.perf_counter() - t)
+        out.append(float(np.median(ts)) * 1e3)
+    return out[0], out[1]
+
+
+def highest_rate(rates: dict[int, float]) -> int:
+    """The highest rate up to which every rate tried was answered in full (0: none)."""
+    best = 0
+    for hz in sorted(rates):
+        if rates[hz] < 1.0:
+            break
+        best = hz
+    return best
+
+
+def node_side_ms(log: str) -> float:
+    """The node's own median time per scan (decode + handling), from the line it logs at shutdown."""
+    import re
+
+    m = re.search(r"time per message .*?scan ([0-9.]+) /", log)
+    return float(m.group(1)) if m else float("nan")
+
+
+def _node_peer(kind: str, model: str, log_dir: Path, executor: str):
+    """Start ``pomona ros <kind>`` and a peer subscribed to its outputs; return (process, peer, answer topic)."""
+    proc = start_node([kind.split("+")[0], "--model", model, "--executor", executor], log_dir)
+    peer = Peer("bench_peer")
+    peer.publisher("scan", "sensor_msgs/msg/LaserScan")
+    for topic, typ in OUTPUTS[kind]:
+        peer.collect(topic, typ)
+    answer = OUTPUTS[kind][-1][0]
+    if not peer.wait_publishers(answer, 1, 60.0) or not peer.wait_matched("scan", 1, 10.0):
+        stop_node(proc)
+        raise RuntimeError((log_dir / "node.log").read_text())
+    peer.spin_until(lambda: False, 0.5)
+    return proc, peer, answer
+
+
+def node_run(kind: str, model: str, scans, log_dir: Path, executor: str = "events") -> tuple[np.ndarray, dict, float]:
+    """Latencies (ms) in lockstep and the node's own ms per scan then (one node process), and the answered
+    fraction per publishing rate (a second one)."""
+    proc, peer, answer = _node_peer(kind, model, log_dir, executor)
+    try:
         lat = []
         for raw, _ in scans:
             n = len(peer.got[answer])
@@ -89,6 +206,12 @@ def node_run(kind: str, model: str, scans, log_dir: Path) -> tuple[np.ndarray, d
             if not peer.spin_until(lambda: len(peer.got[answer]) > n, 5.0):
                 raise RuntimeError("no answer")
             lat.append(peer.got[answer][-1][0] - t)
+    finally:
+        peer.destroy()
+        stop_node(proc)
+    inside = node_side_ms((log_dir / "node.log").read_text())
+    proc, peer, answer = _node_peer(kind, model, log_dir, executor)
+    try:
         rates = {}
         for hz in RATES:
             peer.spin_until(lambda: False, 0.5)
@@ -100,10 +223,10 @@ def node_run(kind: str, model: str, scans, log_dir: Path) -> tuple[np.ndarray, d
                 peer.pubs["scan"].publish(raw)
             peer.spin_until(lambda: len(peer.got[answer]) - n0 >= min(300, len(scans)), 3.0)
             rates[hz] = (len(peer.got[answer]) - n0) / min(300, len(scans))
-        peer.destroy()
     finally:
+        peer.destroy()
         stop_node(proc)
-    return np.array(lat) * 1e3, rates
+    return np.array(lat) * 1e3, rates, inside
 
 
 def main() -> None:
@@ -112,24 +235,37 @@ def main() -> None:
     ap.add_argument("--bags", nargs="+", default=["positive_1_extracted.bag", "positive_2_extracted.bag"])
     ap.add_argument("--nodes", nargs="+", default=["people", "people+markers", "follow"])
     ap.add_argument("--repeat", type=int, default=2, help="scans of each bag are sent this many times")
+    ap.add_argument("--executors", nargs="+", default=["single", "events"])
+    ap.add_argument("--frontend-only", action="store_true", help="print the in-process figures and stop")
     args = ap.parse_args()
     import rclpy
 
     rclpy.init()
     tmp = Path(tempfile.mkdtemp())
-    print("| node | data | scans | offline median / p99 (ms) | node latency median / p99 (ms) | added median (ms) | "
-          "highest rate with no drop (Hz) |")
-    print("|---|---|---|---|---|---|---|")
-    for kind in args.nodes:
+    scans0 = recorded_scans(LEG / args.bags[0], "/training_scan")
+    ours, theirs = decode_us(scans0)
+    print(f"deserialising one {scans0[0][1].n_beams}-beam LaserScan: rosbags {ours:.1f} µs, rclpy {theirs:.1f} µs (median)")
+    alone, front = frontend_ms(scans0 * 2)
+    print(f"people, in this process, paced 2 ms apart: offline {alone:.2f} ms, with the node's front end {front:.2f} ms "
+          f"(+{front - alone:.2f} ms: decode, checks, results built and serialised, markers included)")
+    if args.frontend_only:
+        return
+    print("| node | executor | data | scans | offline median / p99 (ms) | in the node, median (ms) | "
+          "publish → result median / p99 (ms) | added median (ms) | DDS + rclpy floor median (ms) | "
+          "added beyond the floor (ms) | highest rate with no drop (Hz) |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    for executor in args.executors:
         for bag in args.bags:
             scans = recorded_scans(LEG / bag, "/training_scan") * args.repeat
-            off = offline_ms(kind.split("+")[0], "legs", [s for _, s in scans])
-            lat, rates = node_run(kind, "legs", scans, tmp)
-            ok = [hz for hz, f in rates.items() if f >= 1.0]
-            best = max(ok) if ok else 0
-            print(f"| {kind} | {bag} | {len(scans)} | {np.median(off):.2f} / {np.percentile(off, 99):.2f} | "
-                  f"{np.median(lat):.2f} / {np.percentile(lat, 99):.2f} | {np.median(lat) - np.median(off):.2f} | "
-                  f"{best} (answered at {', '.join(f'{hz}: {f:.0%}' for hz, f in rates.items())}) |", flush=True)
+            floor = float(np.median(echo_ms(executor, scans)))
+            for kind in args.nodes:
+                off = offline_ms(kind.split("+")[0], "legs", [s for _, s in scans])
+                lat, rates, inside = node_run(kind, "legs", scans, tmp, executor)
+                added = float(np.median(lat) - np.median(off))
+                print(f"| {kind} | {executor} | {bag} | {len(scans)} | {np.median(off):.2f} / {np.percentile(off, 99):.2f} | "
+                      f"{inside:.2f} | {np.median(lat):.2f} / {np.percentile(lat, 99):.2f} | {added:.2f} | {floor:.2f} | "
+                      f"{added - floor:.2f} | {highest_rate(rates)} "
+                      f"({', '.join(f'{hz}: {f:.0%}' for hz, f in rates.items())}) |", flush=True)
     rclpy.shutdown()
 
 

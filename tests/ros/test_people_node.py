@@ -188,3 +188,27 @@ def test_child_process_node_qos_parameters_and_bad_messages(node_log_dir, follow
     assert code == 0, log
     assert "10 ranges" in log and "'elsewhere'" in log and "cannot decode" in log, log
     assert "messages received" in log and "3 dropped" in log
+
+
+def test_the_events_executor_runs_a_node_too(node_log_dir, rclpy_context):
+    """`--executor events` (rclpy's EventsExecutor): the node answers scans and stops cleanly on SIGINT."""
+    from pomona.io import to_ros
+    from pomona.ros.wire import encode
+    from pomona.types import LaserScan
+
+    proc = start_node(["people", "--executor", "events"], node_log_dir)
+    try:
+        peer = Peer()
+        peer.publisher("scan", "sensor_msgs/msg/LaserScan")
+        peer.collect("people/counts", "std_msgs/msg/String")
+        assert peer.wait_publishers("people/counts", 1, 30.0), (node_log_dir / "node.log").read_text()
+        assert peer.wait_matched("scan", 1, 10.0)
+        for k in range(10):
+            scan = LaserScan(np.full(361, 3.0, np.float32), -np.pi / 2, np.pi / 360, 0.05, 20.0,
+                             stamp_ns=10**9 + k * 10**8, frame_id="laser")
+            peer.pubs["scan"].publish(encode(to_ros.laserscan_msg(scan), "sensor_msgs/msg/LaserScan"))
+            peer.spin_until(lambda: False, 0.05)
+        assert peer.spin_until(lambda: len(peer.got["people/counts"]) >= 9, 10.0)
+    finally:
+        code = stop_node(proc)
+    assert code == 0, (node_log_dir / "node.log").read_text()

@@ -139,7 +139,7 @@ def test_node_trunks_equal_the_offline_detection_latched_with_bad_messages_dropp
 
 @pytest.mark.slow
 def test_child_process_node_on_a_stream_that_stops_mid_row(trellis_bag, node_log_dir, tmp_path, rclpy_context):
-    """`pomona ros trunks` in its own process, fed the first 6 s (of 10) at the recording.s pace, then nothing: it keeps
+    """`pomona ros trunks` in its own process, fed the first 6 s (of 10) at the recording's pace, then nothing: it keeps
     up (no message lost), detects on what it has once idle (equal to the offline functions on that prefix), stays
     up, answers `trunks/detect` and `reset`, writes the CSV; fed the rest, it detects on that at SIGINT and exits
     cleanly."""

@@ -15,6 +15,7 @@ EXTRA = {"allow_extra_args": True, "ignore_unknown_options": True}
 Config = Annotated[Optional[Path], typer.Option("--config", help="A Pomona YAML of the node's config (as for the offline command).")]
 Sets = Annotated[Optional[list[str]], typer.Option("--set", help="Override a config value, e.g. --set tracker.max_coast_s=1.")]
 Params = Annotated[Optional[Path], typer.Option("--params-file", help="A ROS 2 parameters YAML (same as --ros-args --params-file).")]
+Executor = Annotated[str, typer.Option("--executor", help="rclpy executor: single (SingleThreadedExecutor) or events (the experimental EventsExecutor).")]
 
 
 def _ros_args(ctx: typer.Context, params_file: Optional[Path]) -> list[str]:
@@ -34,12 +35,12 @@ def _ros_args(ctx: typer.Context, params_file: Optional[Path]) -> list[str]:
     return args
 
 
-def _run(kind: str, ctx: typer.Context, params_file, **kwargs) -> None:
+def _run(kind: str, ctx: typer.Context, params_file, executor: str, **kwargs) -> None:
     from pomona.ros.main import run_node
 
     if kwargs.get("config_file") is not None:
         kwargs["config_file"] = str(kwargs["config_file"])
-    counts = run_node(kind, _ros_args(ctx, params_file), **kwargs)
+    counts = run_node(kind, _ros_args(ctx, params_file), executor_kind=executor, **kwargs)
     dropped = sum(counts["dropped"].values())
     typer.echo(f"pomona ros {kind} stopped: {sum(counts['received'].values())} messages received, {dropped} dropped", err=True)
 
@@ -48,32 +49,36 @@ def _run(kind: str, ctx: typer.Context, params_file, **kwargs) -> None:
 @clean_errors
 def people(ctx: typer.Context,
            model: Annotated[Optional[str], typer.Option("--model", "-m", help="Model file, or shipped: torso, legs (default: legs).")] = None,
-           config: Config = None, overrides: Sets = None, params_file: Params = None) -> None:
+           config: Config = None, overrides: Sets = None, params_file: Params = None,
+           executor: Executor = "single") -> None:
     """Detect and track people on `scan`: people/detections, people/tracks, people/markers, people/counts (people/tracks_odom with odometry)."""
-    _run("people", ctx, params_file, model=model, config_file=config, overrides=overrides)
+    _run("people", ctx, params_file, executor, model=model, config_file=config, overrides=overrides)
 
 
 @app.command(context_settings=EXTRA)
 @clean_errors
 def follow(ctx: typer.Context,
            model: Annotated[Optional[str], typer.Option("--model", "-m", help="Model file, or shipped: torso, legs (default: torso).")] = None,
-           config: Config = None, overrides: Sets = None, params_file: Params = None) -> None:
+           config: Config = None, overrides: Sets = None, params_file: Params = None,
+           executor: Executor = "single") -> None:
     """Follow the worker: cmd_vel (Twist, zero on stale input), follow/target, follow/state."""
-    _run("follow", ctx, params_file, model=model, config_file=config, overrides=overrides)
+    _run("follow", ctx, params_file, executor, model=model, config_file=config, overrides=overrides)
 
 
 @app.command(context_settings=EXTRA)
 @clean_errors
-def trunks(ctx: typer.Context, config: Config = None, overrides: Sets = None, params_file: Params = None) -> None:
+def trunks(ctx: typer.Context, config: Config = None, overrides: Sets = None, params_file: Params = None,
+           executor: Executor = "single") -> None:
     """Detect trunks along rows from a side-scanning lidar: trunks/markers and trunks/poses."""
-    _run("trunks", ctx, params_file, config_file=config, overrides=overrides)
+    _run("trunks", ctx, params_file, executor, config_file=config, overrides=overrides)
 
 
 @app.command(context_settings=EXTRA)
 @clean_errors
-def navline(ctx: typer.Context, config: Config = None, overrides: Sets = None, params_file: Params = None) -> None:
+def navline(ctx: typer.Context, config: Config = None, overrides: Sets = None, params_file: Params = None,
+           executor: Executor = "single") -> None:
     """Fit the navigation line from a rolling 2D lidar: rows/navline (Path) and rows/lines (markers)."""
-    _run("navline", ctx, params_file, config_file=config, overrides=overrides)
+    _run("navline", ctx, params_file, executor, config_file=config, overrides=overrides)
 
 
 @app.command()

@@ -112,7 +112,8 @@ def view(
                              progress_every_s=2.0)
                 if hold and stats.stopped != "interrupted":
                     _say("end of the stream; still serving (Ctrl-C to stop) …")
-                    while True:  # nothing more to send: the viewers keep what they have until Ctrl-C
+                    while True:  # nothing more to send; a viewer that joins now still gets the latched topics
+                        sink.refresh()
                         time.sleep(0.2)
             except KeyboardInterrupt:
                 pass

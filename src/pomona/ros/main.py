@@ -44,7 +44,28 @@ def _interrupt(signum, frame) -> None:  # noqa: ARG001 — a signal handler's si
     raise KeyboardInterrupt
 
 
-def run_node(kind: str, ros_args: Sequence[str] = (), **kwargs: Any) -> dict:
+EXECUTORS = ("single", "events")
+
+
+def make_executor(kind: str) -> Any:
+    """rclpy's ``SingleThreadedExecutor`` (``single``) or ``EventsExecutor`` (``events``: a C++ event loop).
+
+    Both run every callback of the node on one thread, in order. ``single`` is the
+    default: ``benchmarks/bench_ros.py`` measured no difference in latency between the two
+    here, and ``EventsExecutor`` is marked experimental in Jazzy's rclpy.
+    """
+    if kind == "events":
+        from rclpy.experimental import EventsExecutor
+
+        return EventsExecutor()
+    if kind == "single":
+        from rclpy.executors import SingleThreadedExecutor
+
+        return SingleThreadedExecutor()
+    raise ConfigError(f"unknown executor {kind!r}; choose one of: {', '.join(EXECUTORS)}")
+
+
+def run_node(kind: str, ros_args: Sequence[str] = (), executor_kind: str = "single", **kwargs: Any) -> dict:
     """Initialise rclpy with ``ros_args``, run node ``kind`` until SIGINT / SIGTERM; return its message counts.
 
     rclpy's own signal handlers are off (``SignalHandlerOptions.NO``): they shut the
@@ -57,7 +78,7 @@ def run_node(kind: str, ros_args: Sequence[str] = (), **kwargs: Any) -> dict:
     import signal
 
     rclpy = import_rclpy()
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.executors import ExternalShutdownException
     from rclpy.signals import SignalHandlerOptions
 
     try:
@@ -65,16 +86,12 @@ def run_node(kind: str, ros_args: Sequence[str] = (), **kwargs: Any) -> dict:
     except Exception as exc:  # noqa: BLE001 — rclpy raises RCLError (and others) for bad ROS arguments
         raise ConfigError(f"rclpy could not start with the ROS arguments {' '.join(ros_args)}: "
                           f"{type(exc).__name__}: {' '.join(str(exc).split())}") from None
-    old_term = signal.signal(signal.SIGTERM, _interrupt)
+    # both explicitly: a process started in the background may have SIGINT ignored from its parent
+    old = {sig: signal.signal(sig, _interrupt) for sig in (signal.SIGINT, signal.SIGTERM)}
     node = None
     try:
         node = make_node(kind, **kwargs)
-        import os
-        if os.environ.get("POMONA_ROS_EXECUTOR") == "events":
-            from rclpy.experimental import EventsExecutor
-            executor = EventsExecutor()
-        else:
-            executor = SingleThreadedExecutor()
+        executor = make_executor(executor_kind)
         executor.add_node(node.ros.node)
         try:
             while rclpy.ok():
@@ -83,11 +100,15 @@ def run_node(kind: str, ros_args: Sequence[str] = (), **kwargs: Any) -> dict:
             pass
         return {"received": dict(node.ros.received), "dropped": dict(node.ros.dropped)}
     finally:
-        signal.signal(signal.SIGTERM, old_term)
+        for sig, handler in old.items():
+            signal.signal(sig, handler)
         if node is not None:
             close = getattr(node, "close", None)
             if close is not None:
                 close()
+            summary = node.ros.timing_summary()
+            if summary:
+                node.ros.log.info(f"time per message (decode + handling, median / p99): {summary}")
             node.ros.destroy()
         if rclpy.ok():
             rclpy.shutdown()

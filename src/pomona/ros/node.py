@@ -24,7 +24,7 @@ from __future__ import annotations
 import re
 import time
 import warnings
-from collections import Counter
+from collections import Counter, deque
 from collections.abc import Callable
 from typing import Any, TypeVar
 
@@ -76,6 +76,8 @@ class PomonaNode:
         self.log = self.node.get_logger()
         self.dropped: Counter[str] = Counter()
         self.received: Counter[str] = Counter()
+        #: seconds per handled message (decode + handler), per topic, the last 10,000
+        self.handle_s: dict[str, deque[float]] = {}
         self._pubs: dict[str, tuple[Any, str, bool]] = {}
         self._warned: dict[str, float] = {}
         # the pipelines' warnings (a tracker reset on a clock jump …) go to the ROS log, from any thread
@@ -132,7 +134,10 @@ class PomonaNode:
         name = topic_name(topic)
         warm_decoder(msgtype)
 
+        times = self.handle_s.setdefault(name, deque(maxlen=10_000))
+
         def callback(data: bytes) -> None:
+            t0 = time.perf_counter()
             self.received[name] += 1
             try:
                 msg = decode(data, msgtype)
@@ -143,6 +148,7 @@ class PomonaNode:
                 handler(msg)
             except Exception as exc:  # noqa: BLE001 — a bad message must not kill the node
                 self.drop(name, str(exc) or type(exc).__name__)
+            times.append(time.perf_counter() - t0)
 
         return self.node.create_subscription(rclpy_type(msgtype), name, callback, qos(kind), raw=True)
 
@@ -201,6 +207,14 @@ class PomonaNode:
     def now_ns(self) -> int:
         """The node's clock (ROS time: sim time under ``use_sim_time``) in nanoseconds."""
         return int(self.node.get_clock().now().nanoseconds)
+
+    def timing_summary(self) -> str:
+        """``topic: median / p99 ms over n`` of the handled messages, for the log at shutdown."""
+        import numpy as np
+
+        parts = [f"{t} {1e3 * np.median(v):.2f} / {1e3 * np.percentile(v, 99):.2f} ms over {len(v)}"
+                 for t, v in sorted(self.handle_s.items()) if v]
+        return "; ".join(parts)
 
     def destroy(self) -> None:
         """Destroy the underlying node (and give the warnings back to Python)."""

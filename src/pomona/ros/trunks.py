@@ -10,8 +10,9 @@ the same functions the CLI calls on a file):
   pass ended, a bag finished;
 * on demand — any ``std_msgs/String`` on ``trunks/detect`` (``reset`` instead forgets
   the buffers: a new block);
-* at shutdown, when scans came since the last detection (the result is logged and
-  written to ``out``; the publishers may already be gone).
+* at shutdown, when scans came since the last detection (published while the node can
+  still publish — :func:`pomona.ros.main.run_node` keeps rclpy up until ``close`` —,
+  logged and written to ``out``).
 
 A detection runs on a worker thread, so the executor keeps buffering meanwhile.
 

@@ -8,8 +8,8 @@ message builders (:mod:`pomona.io.to_ros`, :mod:`pomona.tracking.outputs`, …) 
 :func:`encode` serialises them for ``Publisher.publish(bytes)``. rclpy's own
 message classes are used only for their type support (what DDS matches topics by).
 
-Measured here (``benchmarks/bench_ros.py``): deserialising a 1,081-beam LaserScan
-with rosbags takes about 8 µs, less than rclpy's own deserialisation (12 µs).
+Measured here (``benchmarks/bench_ros.py``): deserialising a 768-beam LaserScan of the
+leg_tracker bags with rosbags takes 5.6 µs (median), half of rclpy's own 11.1 µs.
 """
 
 from __future__ import annotations

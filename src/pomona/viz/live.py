@@ -228,6 +228,10 @@ class FoxgloveSink:
             if last is not None:
                 self._ws[topic].log(last[1], log_time=last[0])
 
+    def refresh(self) -> None:
+        """Give viewers that subscribed since the last write the latched topics' last messages (while idle)."""
+        self._resend_latched()
+
     def broadcast_time(self, stamp_ns: int) -> None:
         """Tell the clients the stream's current time (the Foxglove ``time`` capability)."""
         self._resend_latched()
