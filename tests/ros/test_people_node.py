@@ -208,7 +208,12 @@ def test_the_events_executor_runs_a_node_too(node_log_dir, rclpy_context):
                              stamp_ns=10**9 + k * 10**8, frame_id="laser")
             peer.pubs["scan"].publish(encode(to_ros.laserscan_msg(scan), "sensor_msgs/msg/LaserScan"))
             peer.spin_until(lambda: False, 0.05)
-        assert peer.spin_until(lambda: len(peer.got["people/counts"]) >= 9, 10.0)
+        # best effort: a scan can be lost on the way (seen: the first two right after matching), so the test asks
+        # for an answer to every scan the node received, and for most of them to get there
+        assert peer.spin_until(lambda: len(peer.got["people/counts"]) >= 5, 10.0)
+        peer.spin_until(lambda: False, 0.5)
     finally:
         code = stop_node(proc)
-    assert code == 0, (node_log_dir / "node.log").read_text()
+    log = (node_log_dir / "node.log").read_text()
+    assert code == 0, log
+    assert f"{len(peer.got['people/counts'])} messages received" in log, log
