@@ -55,6 +55,8 @@ bench: $(STAMP) $(PEERS)
 	$(BIN)/python benchmarks/bench_rows.py --seeds 1
 	$(BIN)/python benchmarks/bench_rows_speed.py
 	$(BIN)/python benchmarks/bench_rows_real.py
+	scripts/isolated $(BIN)/python benchmarks/bench_ros.py --executors single
+	$(BIN)/python benchmarks/bench_live.py --duration 20
 
 # Peer trackers for benchmarks/bench_tracking.py only (never imported by pomona). norfair
 # pins numpy<2 and rich<15 without needing them; --no-deps keeps the venv's numpy 2.
