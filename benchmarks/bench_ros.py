@@ -39,7 +39,7 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
-from tests.ros.harness import Peer, recorded_scans, start_node, stop_node  # noqa: E402
+from tests.ros.harness import Peer, connected_peer, recorded_scans, start_node, stop_node  # noqa: E402
 
 LEG = ROOT.parent / "shared" / "data" / "real" / "leg_tracker"
 RATES = (10, 20, 40, 80, 160, 320, 640)
@@ -152,7 +152,7 @@ def frontend_ms(scans, pause_s: float = 0.002) -> tuple[float, float]:
             if front:
                 s = intake.take(decode(raw, "sensor_msgs/msg/LaserScan"))
                 f = tracker.update(s, None)
-                write_track_messages(Encode(), s, f, f.confirmed())
+                write_track_messages(Encode(), s, f, f.confirmed(), with_scan=False)
             else:
                 tracker.update(scan, None)
             ts.append(time.perf_counter() - t)
@@ -181,16 +181,13 @@ def node_side_ms(log: str) -> float:
 def _node_peer(kind: str, model: str, log_dir: Path, executor: str):
     """Start ``pomona ros <kind>`` and a peer subscribed to its outputs; return (process, peer, answer topic)."""
     proc = start_node([kind.split("+")[0], "--model", model, "--executor", executor], log_dir)
-    peer = Peer("bench_peer")
-    peer.publisher("scan", "sensor_msgs/msg/LaserScan")
-    for topic, typ in OUTPUTS[kind]:
-        peer.collect(topic, typ)
-    answer = OUTPUTS[kind][-1][0]
-    if not peer.wait_publishers(answer, 1, 60.0) or not peer.wait_matched("scan", 1, 10.0):
+    try:
+        peer = connected_peer(log_dir, dict(OUTPUTS[kind]), name="bench_peer", timeout=60.0)
+    except AssertionError:
         stop_node(proc)
-        raise RuntimeError((log_dir / "node.log").read_text())
+        raise
     peer.spin_until(lambda: False, 0.5)
-    return proc, peer, answer
+    return proc, peer, OUTPUTS[kind][-1][0]
 
 
 def node_run(kind: str, model: str, scans, log_dir: Path, executor: str = "events") -> tuple[np.ndarray, dict, float]:

@@ -75,6 +75,23 @@ class Peer:
         self.node.destroy_node()
 
 
+def connected_peer(log_dir: Path, outputs: dict[str, str], inputs: dict[str, str] | None = None,
+                   name: str = "pomona_test_peer", timeout: float = 30.0) -> Peer:
+    """A peer for a node started with :func:`start_node`: raw publishers on ``inputs`` (default: ``scan``,
+    sensor-data QoS), collectors on ``outputs``; returned once the node publishes the first output and has
+    subscribed every input (the node's log is the assertion message when it does not)."""
+    peer = Peer(name)
+    for topic, msgtype in (inputs or {"scan": "sensor_msgs/msg/LaserScan"}).items():
+        peer.publisher(topic, msgtype)
+    for topic, msgtype in outputs.items():
+        peer.collect(topic, msgtype)
+    first = next(iter(outputs))
+    assert peer.wait_publishers(first, 1, timeout), (log_dir / "node.log").read_text()
+    for topic in peer.pubs:
+        assert peer.wait_matched(topic, 1, 10.0), f"nobody subscribed {topic}"
+    return peer
+
+
 def recorded_scans(path: str | Path, topic: str | None = None) -> list[tuple[bytes, Any]]:
     """``(CDR bytes of a ROS 2 LaserScan, pomona LaserScan)`` per scan of a recording (ROS 1 bags too)."""
     from pomona.io import to_ros

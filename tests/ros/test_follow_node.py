@@ -12,7 +12,7 @@ import pytest
 from typer.testing import CliRunner
 
 from pomona.cli.main import app
-from tests.ros.harness import Peer, recorded_odometry, recorded_scans, start_node, stop_node
+from tests.ros.harness import Peer, connected_peer, recorded_odometry, recorded_scans, start_node, stop_node
 
 pytestmark = pytest.mark.ros
 
@@ -140,12 +140,7 @@ def test_zero_velocity_from_the_timer_when_the_scans_stop(node_log_dir, follow_b
     state fail-safe, and it stays zero."""
     proc = start_node(["follow", "--model", "torso"], node_log_dir)
     try:
-        peer = Peer()
-        peer.publisher("scan", "sensor_msgs/msg/LaserScan")
-        peer.collect("cmd_vel", "geometry_msgs/msg/Twist")
-        peer.collect("follow/state", "std_msgs/msg/String")
-        assert peer.wait_publishers("cmd_vel", 1, 30.0), (node_log_dir / "node.log").read_text()
-        assert peer.wait_matched("scan", 1, 10.0)
+        peer = connected_peer(node_log_dir, {"cmd_vel": "geometry_msgs/msg/Twist", "follow/state": "std_msgs/msg/String"})
         scans = recorded_scans(follow_bag, "/scan")[:30]
         t_last = 0.0
         for raw, _ in scans:
@@ -180,11 +175,7 @@ def test_a_last_zero_velocity_when_the_node_is_stopped_while_moving(node_log_dir
     # stale input only after 5 s here, so the last zero can only come from close()
     proc = start_node(["follow", "--model", "torso", "--set", "supervisor.stale_after_s=5"], node_log_dir)
     try:
-        peer = Peer()
-        peer.publisher("scan", "sensor_msgs/msg/LaserScan")
-        peer.collect("cmd_vel", "geometry_msgs/msg/Twist")
-        assert peer.wait_publishers("cmd_vel", 1, 30.0), (node_log_dir / "node.log").read_text()
-        assert peer.wait_matched("scan", 1, 10.0)
+        peer = connected_peer(node_log_dir, {"cmd_vel": "geometry_msgs/msg/Twist"})
         assert peer.spin_until(lambda: len(peer.got["cmd_vel"]) > 0, 10.0)  # the timer's commands come through
         for raw, _ in recorded_scans(follow_bag, "/scan"):  # until the robot is commanded to move
             peer.pubs["scan"].publish(raw)

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import csv
-import time
 
 import numpy as np
 import pytest
@@ -11,7 +10,7 @@ from typer.testing import CliRunner
 
 from pomona.cli.main import app
 from tests.conftest import REAL_DATA
-from tests.ros.harness import Peer, recorded_odometry, recorded_scans, start_node, stop_node
+from tests.ros.harness import Peer, connected_peer, recorded_odometry, recorded_scans, start_node, stop_node
 
 pytestmark = pytest.mark.ros
 LEG_BAG = REAL_DATA / "leg_tracker" / "positive_1_extracted.bag"
@@ -106,7 +105,7 @@ def test_node_tracks_in_odom_equal_the_offline_cli_on_a_moving_robot(rclpy_conte
         m = rec.tf_buffer().lookup("base_link", "laser")
     yaw = float(2 * np.arctan2(m.quaternion[2], m.quaternion[3]))
     peer = Peer()
-    node = people_node(peer, {"odom_topic": "odom", "mount": f"[{m.position[0]},{m.position[1]},{yaw}]"}, model="torso")
+    people_node(peer, {"odom_topic": "odom", "mount": f"[{m.position[0]},{m.position[1]},{yaw}]"}, model="torso")
     peer.publisher("scan", "sensor_msgs/msg/LaserScan")
     peer.publisher("odom", "nav_msgs/msg/Odometry")
     for t in ("people/tracks", "people/tracks_odom"):
@@ -147,11 +146,7 @@ def test_child_process_node_qos_parameters_and_bad_messages(node_log_dir, follow
                       "        max_coast_s: 0.9\n")
     proc = start_node(["people", "--params-file", str(params)], node_log_dir)
     try:
-        peer = Peer()
-        peer.publisher("scan", "sensor_msgs/msg/LaserScan")
-        peer.collect("people/tracks", "geometry_msgs/msg/PoseArray")
-        assert peer.wait_publishers("people/tracks", 1, 30.0), (node_log_dir / "node.log").read_text()
-        assert peer.wait_matched("scan", 1, 10.0)
+        peer = connected_peer(node_log_dir, {"people/tracks": "geometry_msgs/msg/PoseArray"})
         names = lambda: [i.node_name for i in peer.node.get_subscriptions_info_by_topic("/scan")]  # noqa: E731
         assert peer.spin_until(lambda: names() == ["pomona_people"], 10.0), names()  # the graph catches up
         info = peer.node.get_subscriptions_info_by_topic("/scan")
@@ -198,11 +193,7 @@ def test_the_events_executor_runs_a_node_too(node_log_dir, rclpy_context):
 
     proc = start_node(["people", "--executor", "events"], node_log_dir)
     try:
-        peer = Peer()
-        peer.publisher("scan", "sensor_msgs/msg/LaserScan")
-        peer.collect("people/counts", "std_msgs/msg/String")
-        assert peer.wait_publishers("people/counts", 1, 30.0), (node_log_dir / "node.log").read_text()
-        assert peer.wait_matched("scan", 1, 10.0)
+        peer = connected_peer(node_log_dir, {"people/counts": "std_msgs/msg/String"})
         for k in range(10):
             scan = LaserScan(np.full(361, 3.0, np.float32), -np.pi / 2, np.pi / 360, 0.05, 20.0,
                              stamp_ns=10**9 + k * 10**8, frame_id="laser")

@@ -98,7 +98,7 @@ def test_pose_gate_gives_the_offline_poses():
     offline = PoseSeries(t_odom, path, "odom", 0.2, mount)
     t_scans = np.arange(t_odom[0] - 300_000_000, t_odom[-1] + 400_000_000, 66_000_000)
     gate = PoseGate(LivePoses(0.2, keep_s=10.0, mount=mount))
-    got, now, i = {}, 0.0, 0
+    got, now = {}, 0.0
     # scans arrive 5 ms after their stamp, odometry 25 ms after its own: a scan usually waits for the next odometry
     events = sorted([(t + 5_000_000, "scan", t) for t in t_scans] + [(t + 25_000_000, "odom", k) for k, t in enumerate(t_odom)])
     for when, kind, v in events:

@@ -59,7 +59,6 @@ class FollowNode:
         self.follower = Follower(model, cfg, threshold=None if math.isnan(threshold) else threshold)
         for topic, msgtype in TOPICS.items():
             ros.add_topic(topic, msgtype)
-        self.frame = ""
         self._state = None
         self._n_transitions = 0
         self.input = ScanInput(ros, self.on_scan)
@@ -72,7 +71,6 @@ class FollowNode:
 
         self.follower.tick(arrived_ns)
         step = self.follower.on_scan(scan, pose, arrived_ns)
-        self.frame = scan.frame_id
         self._publish_command(step.command)
         if step.target_xy is not None:
             self.ros.write("/follow/target", scan.stamp_ns, target_point(

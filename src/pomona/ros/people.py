@@ -61,7 +61,7 @@ class PeopleNode:
         from pomona.io.typestore import get_typestore
 
         frame = self.tracker.update(scan, pose)
-        write_track_messages(self.ros, scan, frame, frame.confirmed(scan_frame=True))
+        write_track_messages(self.ros, scan, frame, frame.confirmed(scan_frame=True), with_scan=False)
         types = get_typestore().types
         if pose is not None:
             header = to_ros.header_msg(max(int(frame.stamp_ns), 0), self.input.frame)

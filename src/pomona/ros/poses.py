@@ -19,6 +19,7 @@ Buffers are bounded: odometry older than ``keep_s`` is dropped.
 
 from __future__ import annotations
 
+from bisect import bisect_left
 from collections import deque
 from typing import Any
 
@@ -36,8 +37,8 @@ class LivePoses:
         self.keep_ns = int(keep_s * 1e9)
         self.mount = None if mount is None else np.asarray(mount, float)
         self.frame = "odom"
-        self._t: deque[int] = deque()
-        self._p: deque[tuple[float, float, float]] = deque()
+        self._t: list[int] = []
+        self._p: list[tuple[float, float, float]] = []
 
     def add(self, od: Odometry) -> None:
         """Buffer one odometry message (out-of-order ones older than the newest are dropped)."""
@@ -47,9 +48,9 @@ class LivePoses:
         self._t.append(t)
         self._p.append((float(od.pose.position[0]), float(od.pose.position[1]), _yaw(np.asarray(od.pose.quaternion))))
         self.frame = od.frame_id or "odom"
-        while self._t and self._t[0] < t - self.keep_ns:
-            self._t.popleft()
-            self._p.popleft()
+        if self._t[0] < t - self.keep_ns:
+            cut = bisect_left(self._t, t - self.keep_ns)
+            del self._t[:cut], self._p[:cut]
 
     def clear(self) -> None:
         """Forget every odometry message (the stream started again)."""
@@ -66,12 +67,22 @@ class LivePoses:
         return bool(self._t) and self._t[-1] >= int(stamp_ns)
 
     def at(self, stamp_ns: int) -> np.ndarray | None:
-        """The pose at ``stamp_ns`` by the offline rule (clipped within the tolerance; None beyond)."""
-        if not self._t:
+        """The pose at ``stamp_ns`` by the offline rule (clipped within the tolerance; None beyond).
+
+        The rule is :meth:`PoseSeries.at <pomona.tracking.poses.PoseSeries.at>`'s, applied to
+        the two buffered poses around the stamp (the only ones the interpolation uses): the
+        same pose, without rebuilding a series of the whole buffer for every scan (0.2 ms
+        for 10 s of 50 Hz odometry).
+        """
+        t = self._t
+        stamp = int(stamp_ns)
+        if not t or stamp < t[0] - self.tolerance_ns or stamp > t[-1] + self.tolerance_ns:
             return None
-        series = PoseSeries(np.fromiter(self._t, np.int64), np.array(self._p), self.frame,
+        i = bisect_left(t, stamp)
+        lo, hi = max(i - 1, 0), min(i + 1, len(t))
+        series = PoseSeries(np.array(t[lo:hi], np.int64), np.array(self._p[lo:hi]), self.frame,
                             self.tolerance_ns * 1e-9, self.mount)
-        return series.at(stamp_ns)
+        return series.at(stamp)
 
 
 class TfMount:
@@ -81,11 +92,13 @@ class TfMount:
         from pomona.io.tf import TfBuffer
 
         self.buffer = TfBuffer()
+        self.version = 0  # counts the messages added: a cached lookup is stale when it changes
 
     def add_message(self, msg: Any) -> int:
         """Add the transforms of one ``tf2_msgs/TFMessage``; return how many."""
         from pomona.io.convert import transforms_from_msg
 
+        self.version += 1
         return self.buffer.add_all(transforms_from_msg(msg, static=True))
 
     def lookup(self, base: str, laser: str) -> np.ndarray | None:

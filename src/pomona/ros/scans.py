@@ -55,7 +55,7 @@ class ScanInput:
         self.gate = PoseGate(self.poses)
         self.tf = None
         self._child = ""  # the odometry's child frame (base_frame when it gives none)
-        self.skipped_no_pose = 0
+        self._mount_key: tuple | None = None  # what the mount was last derived from
         self.processed = 0
         ros.subscribe(self.scan_topic, "sensor_msgs/msg/LaserScan", self._on_scan, "sensor")
         if self.poses is not None:
@@ -108,8 +108,13 @@ class ScanInput:
         self._run(self.gate.add_odometry(od))
 
     def _update_mount(self) -> None:
-        """Set the mount once both the first scan and an odometry message (its child frame) are known."""
-        if self.poses is not None and self.intake.first is not None and (self._child or self.poses.newest_ns is not None):
+        """Derive the mount once both the first scan and an odometry message (its child frame) are known, and again
+        only when what it depends on changes (the child frame, a new ``/tf_static``), not on every message."""
+        if self.poses is None or self.intake.first is None or not (self._child or self.poses.newest_ns is not None):
+            return
+        key = (self._child, self.intake.first.frame_id, None if self.tf is None else self.tf.version)
+        if key != self._mount_key:
+            self._mount_key = key
             self.poses.mount = self._mount(self._child, self.intake.first.frame_id)
 
     def _expire(self) -> None:
@@ -118,7 +123,6 @@ class ScanInput:
     def _run(self, ready) -> None:
         for scan, pose, arrived_s in ready:
             if self.poses is not None and pose is None:
-                self.skipped_no_pose += 1
                 self.ros.drop(self.scan_topic, f"no odometry pose within {self.poses.tolerance_ns * 1e-9:g} s of the scan")
                 continue
             self.processed += 1

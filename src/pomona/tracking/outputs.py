@@ -97,12 +97,13 @@ TOPICS = {"/scan": "sensor_msgs/msg/LaserScan", "/people/detections": "geometry_
           "/people/tracks": "geometry_msgs/msg/PoseArray", "/people/markers": "visualization_msgs/msg/MarkerArray"}
 
 
-def write_track_messages(sink, scan: LaserScan, frame: TrackFrame, tracks) -> None:
+def write_track_messages(sink, scan: LaserScan, frame: TrackFrame, tracks, *, with_scan: bool = True) -> None:
     """Write one scan's messages to ``sink`` (a :class:`~pomona.io.writer.BagWriter` or anything with its ``write``).
 
     ``/scan``, ``/people/detections``, ``/people/tracks`` (the confirmed ``tracks``, scan
     frame, heading along the velocity) and ``/people/markers``; the MCAP output, the
     ROS 2 node (:mod:`pomona.ros.people`) and the live view build them here, once.
+    ``with_scan=False`` leaves out ``/scan`` (the node does not publish its input again).
     """
     from pomona.io import to_ros
     from pomona.io.typestore import get_typestore
@@ -111,7 +112,8 @@ def write_track_messages(sink, scan: LaserScan, frame: TrackFrame, tracks) -> No
     types = get_typestore().types
     stamp = max(int(frame.stamp_ns), 0)
     header = to_ros.header_msg(stamp, frame.frame_id)
-    sink.write("/scan", stamp, to_ros.laserscan_msg(scan))
+    if with_scan:
+        sink.write("/scan", stamp, to_ros.laserscan_msg(scan))
     det_poses = [to_ros.pose_msg(Pose3D(np.array([x, y, 0.0]))) for x, y, _ in frame.detections]
     sink.write("/people/detections", stamp, types["geometry_msgs/msg/PoseArray"](header=header, poses=det_poses))
     sink.write("/people/tracks", stamp, types["geometry_msgs/msg/PoseArray"](header=header, poses=track_poses(tracks)))
