@@ -81,9 +81,22 @@ def detect_obstacles(scan: LaserScan, cfg: FollowConfig, target_xy: np.ndarray |
 
     ``points``: ``scan.points()`` if the caller has them already.
     """
-    oc = cfg.obstacles
     bad = invalid_fraction(scan, corridor_sector(cfg))
     pts = scan.points() if points is None else points
+    return obstacles_from_points(pts, cfg, target_xy, bad)
+
+
+def obstacles_from_points(pts: np.ndarray, cfg: FollowConfig, target_xy: np.ndarray | None = None,
+                          invalid: float = 0.0, min_points: int | None = None) -> Obstacles:
+    """Steps 1–4 of the module docstring on 2D points ``(N, 2)`` in the frame ``cfg.front_offset`` is measured in.
+
+    The lidar's scan points and the depth image's pseudo-laser (:mod:`pomona.follow.rgbd.pseudolaser`) both end
+    here, so the supervisor gets the same :class:`Obstacles` from either. ``invalid`` is passed through as
+    ``invalid_fraction``; ``min_points`` overrides ``cfg.obstacles.min_points`` (seed 001's pseudo-laser: 20).
+    """
+    oc = cfg.obstacles
+    need = oc.min_points if min_points is None else int(min_points)
+    pts = np.asarray(pts, float).reshape(-1, 2)
     if pts.shape[0]:
         half = cfg.half_width + oc.lateral_margin
         ahead = pts[:, 0] - cfg.front_offset
@@ -91,18 +104,18 @@ def detect_obstacles(scan: LaserScan, cfg: FollowConfig, target_xy: np.ndarray |
         if target_xy is not None and oc.target_clearance > 0 and np.all(np.isfinite(target_xy)):
             keep &= np.hypot(pts[:, 0] - target_xy[0], pts[:, 1] - target_xy[1]) > oc.target_clearance
         pts = pts[keep]
-    if pts.shape[0] < oc.min_points:
-        return Obstacles(invalid_fraction=bad)
+    if pts.shape[0] < need:
+        return Obstacles(invalid_fraction=invalid)
     labels = _dbscan(pts, oc.eps)
     counts = np.bincount(labels)
-    big = np.flatnonzero(counts >= oc.min_points)
+    big = np.flatnonzero(counts >= need)
     if not big.size:
-        return Obstacles(invalid_fraction=bad)
+        return Obstacles(invalid_fraction=invalid)
     d_all = pts[:, 0] - cfg.front_offset
     cents = np.array([pts[labels == k].mean(axis=0) for k in big])
     dists = np.array([d_all[labels == k].min() for k in big])
     return Obstacles(centroids=cents, sizes=counts[big].astype(np.int64), distances=dists,
-                     emergency=bool((dists <= oc.distance).any()), free=float(dists.min()), invalid_fraction=bad)
+                     emergency=bool((dists <= oc.distance).any()), free=float(dists.min()), invalid_fraction=invalid)
 
 
 def nearest_other(scan: LaserScan, target_xy: np.ndarray | None, clearance: float,
