@@ -147,7 +147,7 @@ class Follower:
             dist = rng + cfg.target.centre_offset - cfg.front_offset
             if not st.target.misses:
                 self.path.add(st.target.position)
-        obstacles = detect_obstacles(scan, cfg, target_xy, self._pts)
+        obstacles = self._obstacles(scan, target_xy)
         if not problem and obstacles.invalid_fraction > cfg.supervisor.max_invalid_fraction:
             problem = f"{obstacles.invalid_fraction:.0%} of the beams ahead are invalid"
         why = ""
@@ -164,6 +164,10 @@ class Follower:
         return FollowStep(scan.stamp_ns, state, self.supervisor.reason, self.command,
                           None if st.target is None else st.target.id, target_xy, dist, obstacles, st.status,
                           self.supervisor.transitions[n_tr:], events)
+
+    def _obstacles(self, scan: LaserScan, target_xy: np.ndarray | None) -> Obstacles:
+        """This scan's obstacles ahead (a camera fusion adds the depth image's pseudo-laser here)."""
+        return detect_obstacles(scan, self.config, target_xy, self._pts)
 
     def _signatures(self, scan: LaserScan, tracks_scan) -> dict[int, np.ndarray]:
         """Lidar signatures of the tracks updated by this scan (scan frame), by track id."""

@@ -118,6 +118,20 @@ def obstacles_from_points(pts: np.ndarray, cfg: FollowConfig, target_xy: np.ndar
                      emergency=bool((dists <= oc.distance).any()), free=float(dists.min()), invalid_fraction=invalid)
 
 
+def merge_obstacles(a: Obstacles, b: Obstacles) -> Obstacles:
+    """Both sensors' obstacles as one (lidar + depth pseudo-laser): an emergency if either sees one.
+
+    The clusters are concatenated (``a``'s first) and ``free`` is the nearer of the two. ``invalid_fraction``
+    is ``a``'s, the primary sensor's: a lidar that sees ahead keeps the robot safe when the camera is blinded
+    (strong light), so only the lidar's blindness is a fail-safe.
+    """
+    return Obstacles(centroids=np.concatenate((a.centroids.reshape(-1, 2), b.centroids.reshape(-1, 2))),
+                     sizes=np.concatenate((a.sizes, b.sizes)).astype(np.int64),
+                     distances=np.concatenate((a.distances, b.distances)),
+                     emergency=bool(a.emergency or b.emergency), free=float(min(a.free, b.free)),
+                     invalid_fraction=float(a.invalid_fraction))
+
+
 def nearest_other(scan: LaserScan, target_xy: np.ndarray | None, clearance: float,
                   points: np.ndarray | None = None) -> float:
     """Distance from the laser to the nearest valid scan point that is not the target (inf: none)."""

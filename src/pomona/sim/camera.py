@@ -6,8 +6,13 @@ frame (z forward, x right, y down), with a pinhole model whose focal length come
 from the vertical field of view, square pixels and the principal point at the
 image centre: ``fx = fy = (H / 2) / tan(fovy / 2)``, ``cx = (W − 1) / 2``,
 ``cy = (H − 1) / 2`` (pixel centres at integer coordinates, as OpenCV).
-Depth is metric depth along the optical axis (z), ``0`` where nothing is hit.
-Rendering runs on the CPU through OSMesa (Debian ``libosmesa6``) or on EGL.
+Depth is metric depth along the optical axis (z), ``0`` where nothing is hit
+(the sky: MuJoCo's far plane) or beyond ``depth_max``; ``noise`` adds
+RealSense-like errors (:mod:`pomona.sim.depth_noise`). Rendering runs on the CPU
+through OSMesa (Debian ``libosmesa6``) or on EGL, with shadows, reflections and
+the skybox switched off (none is used by the worlds; cheaper).
+:meth:`CameraRenderer.render_segmentation` gives the geom seen at each pixel
+(ground truth, :mod:`pomona.sim.camera_truth`).
 """
 
 from __future__ import annotations
@@ -17,6 +22,7 @@ from pydantic import Field
 
 from pomona.config import ConfigModel
 from pomona.errors import PomonaError
+from pomona.sim.depth_noise import DepthNoiseConfig, apply_depth_noise
 
 # rotation of the optical frame in camera_link: optical z = link x, optical x = -link y, optical y = -link z
 R_LINK_OPTICAL = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
@@ -36,6 +42,8 @@ class CameraConfig(ConfigModel):
     rpy_deg: tuple[float, float, float] = (0.0, 0.0, 0.0)
     depth: bool = True
     depth_max: float = Field(10.0, gt=0, description="depths beyond this are reported as 0 (no data)")
+    noise: DepthNoiseConfig | None = Field(None, description="RealSense-like depth errors (seed 001 Fig. 5–6); "
+                                           "None: exact rendered depth")
 
 
 def intrinsics(cfg: CameraConfig) -> np.ndarray:
@@ -85,42 +93,101 @@ def deproject(K: np.ndarray, uv: np.ndarray, depth: np.ndarray) -> np.ndarray:
     return np.column_stack((x, y, z))
 
 
-class CameraRenderer:
-    """Render one camera of a compiled world; call :meth:`close` (or use ``with``) when done."""
+def make_renderer(model, cfg: CameraConfig, mode: str = "rgb"):
+    """A ``mujoco.Renderer`` of ``cfg``'s size for ``mode`` ``rgb``, ``depth`` or ``segmentation``.
 
-    def __init__(self, world, cfg: CameraConfig) -> None:
-        import mujoco
+    Shadows, reflections and the skybox are switched off (the worlds use none of
+    them; seed 001's frame rates need cheap frames). A missing GL backend is a
+    :class:`PomonaError` saying what to install.
+    """
+    import mujoco
+
+    try:
+        r = mujoco.Renderer(model, cfg.height, cfg.width)
+    except Exception as exc:  # no GL backend: explain what to install
+        raise PomonaError(
+            f"camera rendering is unavailable ({exc}); install Debian's libosmesa6 and set MUJOCO_GL=osmesa, "
+            "or MUJOCO_GL=egl on a GPU machine"
+        ) from None
+    for flag in (mujoco.mjtRndFlag.mjRND_SHADOW, mujoco.mjtRndFlag.mjRND_REFLECTION, mujoco.mjtRndFlag.mjRND_SKYBOX):
+        r.scene.flags[flag] = False
+    if mode == "depth":
+        r.enable_depth_rendering()
+    elif mode == "segmentation":
+        r.enable_segmentation_rendering()
+    elif mode != "rgb":
+        raise ValueError(f"unknown render mode {mode!r}")
+    return r
+
+
+def far_plane(model) -> float:
+    """MuJoCo's far clipping distance (m): where nothing was drawn (the sky), the depth renderer returns this."""
+    return float(model.vis.map.zfar * model.stat.extent)
+
+
+class CameraRenderer:
+    """Render one camera of a compiled world; call :meth:`close` (or use ``with``) when done.
+
+    ``segmentation`` adds a third renderer for :meth:`render_segmentation`.
+    ``seed`` seeds the depth noise (``cfg.noise``): frame ``n`` of a renderer
+    draws from ``default_rng([seed, crc32(name), n])``, so a run is reproducible.
+    """
+
+    def __init__(self, world, cfg: CameraConfig, *, segmentation: bool = False, seed: int = 0) -> None:
+        import zlib
 
         self.cfg = cfg
         self.world = world
-        try:
-            self._rgb = mujoco.Renderer(world.model, cfg.height, cfg.width)
-            self._depth = mujoco.Renderer(world.model, cfg.height, cfg.width) if cfg.depth else None
-        except Exception as exc:  # no GL backend: explain what to install
-            raise PomonaError(
-                f"camera rendering is unavailable ({exc}); install Debian's libosmesa6 and set MUJOCO_GL=osmesa, "
-                "or MUJOCO_GL=egl on a GPU machine"
-            ) from None
-        if self._depth is not None:
-            self._depth.enable_depth_rendering()
+        self._rgb = self._depth = self._seg = None
+        self._rgb = make_renderer(world.model, cfg, "rgb")
+        self._depth = make_renderer(world.model, cfg, "depth") if cfg.depth else None
+        self._seg = make_renderer(world.model, cfg, "segmentation") if segmentation else None
+        self._far = far_plane(world.model)
+        self._seed = (int(seed), zlib.crc32(cfg.name.encode()))
+        self.frames = 0
 
-    def render(self) -> tuple[np.ndarray, np.ndarray | None]:
-        """Colour ``(H, W, 3)`` uint8 and depth ``(H, W)`` float32 (m, 0 = none) at the world's current pose."""
+    def render(self, rng: np.random.Generator | None = None) -> tuple[np.ndarray, np.ndarray | None]:
+        """Colour ``(H, W, 3)`` uint8 and depth ``(H, W)`` float32 (m, 0 = none) at the world's current pose.
+
+        Depth at MuJoCo's far plane (nothing drawn: the sky), beyond
+        ``depth_max`` or not finite is 0. With ``cfg.noise`` the depth gets
+        RealSense-like errors drawn from ``rng`` (default: this renderer's
+        per-frame stream, see the class docstring).
+        """
         self._rgb.update_scene(self.world.data, camera=self.cfg.name)
         rgb = self._rgb.render().copy()
         depth = None
         if self._depth is not None:
             self._depth.update_scene(self.world.data, camera=self.cfg.name)
             depth = self._depth.render().astype(np.float32)
-            depth[(depth <= 0) | (depth > self.cfg.depth_max) | ~np.isfinite(depth)] = 0.0
+            depth[(depth <= 0) | (depth > self.cfg.depth_max) | (depth >= 0.995 * self._far)
+                  | ~np.isfinite(depth)] = 0.0
+            if self.cfg.noise is not None:
+                if rng is None:
+                    rng = np.random.default_rng([*self._seed, self.frames])
+                depth = apply_depth_noise(depth, rgb, self.cfg.noise, rng)
+        self.frames += 1
         return rgb, depth
+
+    def render_segmentation(self, scene_option=None) -> np.ndarray:
+        """The geom id seen at each pixel ``(H, W)`` int32, ``-1`` where no geom is (needs ``segmentation=True``).
+
+        ``scene_option`` (a ``mujoco.MjvOption``) can hide geom groups.
+        """
+        import mujoco
+
+        if self._seg is None:
+            raise PomonaError("this CameraRenderer was made without segmentation=True")
+        self._seg.update_scene(self.world.data, camera=self.cfg.name, scene_option=scene_option)
+        seg = self._seg.render()
+        return np.where(seg[..., 1] == int(mujoco.mjtObj.mjOBJ_GEOM), seg[..., 0], -1).astype(np.int32)
 
     def close(self) -> None:
         """Free the GL contexts (before interpreter shutdown, which MuJoCo's __del__ mishandles)."""
-        for r in (self._rgb, self._depth):
+        for r in (self._rgb, self._depth, self._seg):
             if r is not None:
                 r.close()
-        self._rgb = self._depth = None
+        self._rgb = self._depth = self._seg = None
 
     def __enter__(self) -> CameraRenderer:
         return self

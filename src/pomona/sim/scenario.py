@@ -18,6 +18,9 @@ from pomona.config import ConfigModel, load_config, resolve_builtin
 from pomona.sim.camera import CameraConfig
 
 Range = tuple[float, float]
+RGB = tuple[float, float, float]
+#: Named ``Scenario.lighting`` levels → light scale (seed 001 Table 3: main road medium, between rows low, lawn high).
+LIGHTING_LEVELS = {"low": 0.45, "medium": 1.0, "high": 1.7}
 
 
 class TerrainConfig(ConfigModel):
@@ -113,8 +116,19 @@ class WalkerConfig(ScriptedPath):
     id: int | None = None
     speed: float = Field(1.0, ge=0.0, le=3.0, description="walking speed (seed 001: 0.6–1.5 m/s)")
     reflectivity: float | None = Field(None, ge=0.02, le=1.0, description="clothing; None draws one")
-    body_like: int | None = Field(None, description="look-alike: the exact body (sizes, reflectivity) of the walker "
-                                  "with this id (seed 001 §3.2.4: visually similar distractors)")
+    body_like: int | None = Field(None, description="look-alike: the exact body (sizes, reflectivity) and the "
+                                  "clothing (within clothes_jitter) of the walker with this id (seed 001 §3.2.4: "
+                                  "visually similar distractors)")
+    shirt: RGB | None = Field(None, description="shirt colour (RGB 0–1) on torso and arms; None draws one from a "
+                              "palette of work clothes (pomona.sim.walker.SHIRTS)")
+    trousers: RGB | None = Field(None, description="trousers colour (RGB 0–1) on pelvis and legs; None draws one "
+                                 "(pomona.sim.walker.TROUSERS)")
+    clothes_like: int | None = Field(None, description="the clothing only (not the body) of the walker with this id: "
+                                     "seed 001 §1, §3.2.4: other people in visually similar outfits")
+    clothes_jitter: float = Field(0.04, ge=0, le=0.3, description="a copied outfit (clothes_like, body_like) differs by "
+                                  "up to this per colour channel, so similar is not identical; 0: identical")
+    yaw_deg: float | None = Field(None, description="facing (deg, map) while standing still; None: the direction "
+                                  "last walked (0 for a single-point path)")
 
     @model_validator(mode="after")
     def _check_body_like(self) -> WalkerConfig:
@@ -122,6 +136,14 @@ class WalkerConfig(ScriptedPath):
             raise ValueError("body_like copies the reflectivity too: give body_like or reflectivity, not both")
         if self.body_like is not None and self.body_like == self.id:
             raise ValueError(f"walker {self.id} cannot look like itself (body_like)")
+        if self.clothes_like is not None and self.body_like is not None:
+            raise ValueError("body_like copies the clothing too: give body_like or clothes_like, not both")
+        if self.clothes_like is not None and self.clothes_like == self.id:
+            raise ValueError(f"walker {self.id} cannot dress like itself (clothes_like)")
+        for name in ("shirt", "trousers"):
+            rgb = getattr(self, name)
+            if rgb is not None and not all(0.0 <= c <= 1.0 for c in rgb):
+                raise ValueError(f"{name} {list(rgb)} must be RGB in 0–1")
         return self
 
 
@@ -284,6 +306,10 @@ class Scenario(ConfigModel):
     robot: RobotConfig = Field(default_factory=RobotConfig)
     lidar: LidarMount = Field(default_factory=LidarMount)
     cameras: list[CameraConfig] = Field(default_factory=list, description="RGB-D cameras on the robot (rendered)")
+    lighting: Literal["low", "medium", "high"] | float = Field(
+        "medium", description="scale of the rendered light (sun, headlight diffuse and ambient): low 0.45, medium 1 "
+        "(the default look), high 1.7, or a number in [0.05, 3] (seed 001 Table 3: main road medium, between tree "
+        "rows low, lawn high illumination)")
     ins: InsConfig | None = Field(None, description="a GPS/INS pose stream in map (seed 003); None: none")
     rolling: RollingConfig | None = Field(None, description="a servo rolling the lidar about x (seed 004); None: fixed")
     odom_rate_hz: float = Field(50.0, gt=0)
@@ -303,6 +329,8 @@ class Scenario(ConfigModel):
         if self.rolling is not None and any(a != 0 for a in self.lidar.rpy_deg):
             raise ValueError("a rolling lidar needs lidar.rpy_deg [0, 0, 0] (laser_mount has the axes of base_link; "
                              "put an assembly error in rolling.extrinsic_rpy_deg)")
+        if not isinstance(self.lighting, str) and not 0.05 <= self.lighting <= 3.0:
+            raise ValueError(f"lighting {self.lighting:g} must be low, medium, high or a scale in [0.05, 3]")
         names = [c.name for c in self.cameras]
         if len(names) != len(set(names)):
             raise ValueError("camera names must be unique")
@@ -310,6 +338,13 @@ class Scenario(ConfigModel):
         if len(ids) != len(set(ids)):
             raise ValueError("walker ids must be unique")
         return self
+
+
+def lighting_scale(lighting: str | float) -> float:
+    """The light scale of a ``Scenario.lighting`` value (a level name or a number)."""
+    if isinstance(lighting, str):
+        return LIGHTING_LEVELS[lighting]
+    return float(lighting)
 
 
 def load_scenario(name_or_path: str | Path, overrides: list[str] | tuple[str, ...] = ()) -> Scenario:

@@ -6,6 +6,12 @@ poses the simulator sets at every beam chunk, so the same model serves ray
 casting and rendering. For each geom the world keeps its class
 (:mod:`pomona.sim.labels`), the id of the object it belongs to (walker id, tree
 id, clutter id, mover id) and its reflectivity.
+
+Rendering: walkers wear their :class:`~pomona.sim.walker.Clothing`; the light is a
+directional sun and MuJoCo's headlight (diffuse and ambient), all scaled by
+``scenario.lighting`` (:func:`~pomona.sim.scenario.lighting_scale`; medium = 1).
+No light casts shadows, no material reflects and there is no skybox texture, so
+the sky renders black with no depth (rendering speed, see ``CameraRenderer``).
 """
 
 from __future__ import annotations
@@ -20,10 +26,11 @@ from pomona.sim.clutter import StaticPart, clutter_parts, wall_parts
 from pomona.sim.movers import MoverModel, mover_models, pose_movers
 from pomona.sim.obstacles import ObstacleTruth, mover_obstacles, static_obstacles, trunk_obstacles
 from pomona.sim.orchard import TreeSpec, branch_segments, layout_trees, leaf_mesh, low_leaf_mesh, tube_mesh
-from pomona.sim.scenario import Scenario, WalkerConfig
+from pomona.sim.scenario import Scenario, WalkerConfig, lighting_scale
 from pomona.sim.terrain import Terrain
 from pomona.sim.trellis import NETTING_ID, grass_mesh, netting_mesh, trellis_parts
-from pomona.sim.walker import HIDDEN_Z, Body, WalkerScript, limb_angles, resolve_bodies, sample_body
+from pomona.sim.walker import (HIDDEN_Z, Body, Clothing, WalkerScript, clothing_rng, limb_angles, resolve_bodies,
+                                resolve_clothing, sample_body)
 
 LIMBS = ("leg_l", "leg_r", "arm_l", "arm_r")
 
@@ -39,11 +46,12 @@ def quat_wxyz_yaw_pitch(yaw: np.ndarray, pitch: np.ndarray | float = 0.0) -> np.
 
 @dataclass
 class WalkerModel:
-    """A walker in the model: its script, body, id and the mocap ids of its five bodies."""
+    """A walker in the model: its script, body, clothing, id and the mocap ids of its five bodies."""
 
     id: int
     script: WalkerScript
     body: Body
+    clothing: Clothing | None = None
     mocap_torso: int = -1
     mocap_limbs: dict[str, int] = field(default_factory=dict)
     torso_geom: int = -1
@@ -136,6 +144,27 @@ class World:
         """Pose walkers and robot at time ``t`` and update the geoms."""
         pos, quat = self.mocap_at(np.array([t]), np.asarray(robot_pos)[None], np.asarray(robot_quat_xyzw)[None])
         self.apply_mocap(pos[0], quat[0])
+
+
+def add_lights(spec, scale: float = 1.0) -> None:
+    """A sun (directional, no shadow) and the headlight, their diffuse and ambient parts times ``scale``.
+
+    ``scale`` 1 is the default look (sun 0.7, headlight ambient 0.35, diffuse 0.4);
+    seed 001 Table 3's low / medium / high illumination are the scales of
+    :data:`pomona.sim.scenario.LIGHTING_LEVELS`. Bright surfaces saturate under
+    high light, where a RealSense loses depth (seed 001 Fig. 6,
+    :mod:`pomona.sim.depth_noise`).
+    """
+    import mujoco
+
+    sun = spec.worldbody.add_light()
+    sun.name = "sun"
+    sun.type = mujoco.mjtLightType.mjLIGHT_DIRECTIONAL
+    sun.dir = [0.3, 0.2, -1.0]
+    sun.diffuse = [0.7 * scale] * 3
+    sun.castshadow = False
+    spec.visual.headlight.ambient = [0.35 * scale] * 3
+    spec.visual.headlight.diffuse = [0.4 * scale] * 3
 
 
 def build_walker_configs(scn: Scenario, rng: np.random.Generator) -> list[WalkerConfig]:
@@ -266,22 +295,24 @@ def build_world(scn: Scenario, rng: np.random.Generator) -> World:
     # every walker draws a body, in order (a look-alike's draw is then replaced), so
     # making a walker a look-alike (body_like) changes no other walker's body
     bodies = resolve_bodies(walker_cfgs, [sample_body(rng, wc.reflectivity) for wc in walker_cfgs])
-    for wc, body in zip(walker_cfgs, bodies):
-        wm = WalkerModel(id=int(wc.id), script=WalkerScript(wc), body=body)
-        colour = [0.2 + 0.6 * body.reflectivity, 0.3, 0.6, 1]
+    # clothing: one stream per walker beside the world's (no draw from rng), so bodies and lidar are unchanged
+    clothes = resolve_clothing(walker_cfgs, [clothing_rng(rng, i) for i in range(len(walker_cfgs))])
+    for wc, body, clothing in zip(walker_cfgs, bodies, clothes):
+        wm = WalkerModel(id=int(wc.id), script=WalkerScript(wc), body=body, clothing=clothing)
+        shirt, trousers, skin = ([*clothing.shirt, 1.0], [*clothing.trousers, 1.0], [*clothing.skin, 1.0])
         tb = spec.worldbody.add_body()
         tb.name = f"walker_{wm.id}"
         tb.mocap = True
         tb.pos = [0, 0, HIDDEN_Z]
         pz, ph = body.pelvis_z
         add(tb, labels.PERSON, wm.id, body.reflectivity, type=mujoco.mjtGeom.mjGEOM_ELLIPSOID,
-            size=[body.torso_half_depth * 0.95, body.pelvis_half_width, ph], pos=[0, 0, pz], rgba=colour)
+            size=[body.torso_half_depth * 0.95, body.pelvis_half_width, ph], pos=[0, 0, pz], rgba=trousers)
         tz, th = body.torso_z
         add(tb, labels.PERSON, wm.id, body.reflectivity, type=mujoco.mjtGeom.mjGEOM_ELLIPSOID,
-            size=[body.torso_half_depth, body.torso_half_width, th], pos=[0, 0, tz], rgba=colour)
+            size=[body.torso_half_depth, body.torso_half_width, th], pos=[0, 0, tz], rgba=shirt)
         walker_geoms.append((wm, len(meta) - 1))
         add(tb, labels.PERSON, wm.id, 0.3, type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[0.1 * body.s, 0, 0],
-            pos=[0, 0, body.height - 0.11 * body.s], rgba=[0.9, 0.75, 0.6, 1])
+            pos=[0, 0, body.height - 0.11 * body.s], rgba=skin)
         for limb in LIMBS:
             lb = spec.worldbody.add_body()
             lb.name = f"walker_{wm.id}_{limb}"
@@ -292,7 +323,7 @@ def build_world(scn: Scenario, rng: np.random.Generator) -> World:
             else:
                 radius, length = body.arm_radius, 0.62 * body.s
             add(lb, labels.PERSON, wm.id, body.reflectivity, type=mujoco.mjtGeom.mjGEOM_CAPSULE,
-                size=[radius, 0, 0], fromto=[0, 0, 0, 0, 0, -length], rgba=colour)
+                size=[radius, 0, 0], fromto=[0, 0, 0, 0, 0, -length], rgba=trousers if limb.startswith("leg") else shirt)
         walkers.append(wm)
 
     # ---- movers: one mocap body each holding a box or cylinder (label clutter, ids MOVER_ID_BASE…)
@@ -323,15 +354,7 @@ def build_world(scn: Scenario, rng: np.random.Generator) -> World:
 
     for cam in scn.cameras:
         add_camera(rb, cam)
-    # a sun and a bright headlight, so rendered images are not dark
-    sun = spec.worldbody.add_light()
-    sun.name = "sun"
-    sun.type = mujoco.mjtLightType.mjLIGHT_DIRECTIONAL
-    sun.dir = [0.3, 0.2, -1.0]
-    sun.diffuse = [0.7, 0.7, 0.7]
-    sun.castshadow = False
-    spec.visual.headlight.ambient = [0.35, 0.35, 0.35]
-    spec.visual.headlight.diffuse = [0.4, 0.4, 0.4]
+    add_lights(spec, lighting_scale(scn.lighting))
 
     model = spec.compile()
     data = mujoco.MjData(model)

@@ -1,0 +1,155 @@
+"""The RGB-D following stack: frame → tracker lock → depth → 3D target → pseudo-laser obstacles → supervisor → command.
+
+Seed 001's pipeline (Fig. 3, §2.2–§2.3) on the same safety supervisor and pure
+pursuit as the lidar path (:class:`~pomona.follow.follower.Follower`):
+
+* :class:`~pomona.follow.rgbd.lock.RgbdLock` keeps the target box (visual tracker,
+  re-identification at the seed's triggers) and gives its position from the
+  elliptical-mask depth (eqs. 1–3) and the pinhole model;
+* :func:`~pomona.follow.rgbd.pseudolaser.depth_obstacles` turns the depth image
+  into a pseudo-2D laser and clusters it with DBSCAN (§2.2.2): the same
+  :class:`~pomona.follow.obstacles.Obstacles` the lidar gives;
+* the :class:`~pomona.follow.supervisor.Supervisor` picks one of the five states
+  (plus idle, lost and fail-safe) and pure pursuit drives on the target's path.
+
+Positions are in ``base_link`` (``follow.front_offset`` is measured from its
+origin to the robot's front edge) and, through odometry, in a fixed frame.
+:meth:`RgbdFollower.on_frame` takes each frame, the base pose and the time it was
+received; :meth:`RgbdFollower.tick` from a timer zeroes the command when frames go
+stale (no frame for 200 ms), exactly as on the lidar path.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from pomona.follow.follower import FollowStep
+from pomona.follow.pursuit import TargetPath, follow_speed, pursuit_command, rate_limit, rotate_command
+from pomona.follow.rgbd.box import Box
+from pomona.follow.rgbd.camera import CameraModel
+from pomona.follow.rgbd.config import RgbdFollowConfig
+from pomona.follow.rgbd.factory import build_parts
+from pomona.follow.rgbd.frame import RgbdFrame
+from pomona.follow.rgbd.lock import RgbdLock, RgbdLockStatus
+from pomona.follow.rgbd.pseudolaser import depth_obstacles, pseudo_laser
+from pomona.follow.states import STOPPED, Command, State
+from pomona.follow.supervisor import Situation, Supervisor
+
+
+@dataclass(frozen=True)
+class RgbdStep:
+    """One frame's outcome: the :class:`FollowStep` (target in base_link) plus the box and the lock's details."""
+
+    step: FollowStep
+    box: Box | None
+    position: np.ndarray | None  # (3,) base_link, the target's centre
+    lock: RgbdLockStatus
+
+
+class RgbdFollower:
+    """Person following from an RGB-D camera with explicit state (see the module docstring)."""
+
+    def __init__(self, camera: CameraModel, config: RgbdFollowConfig | None = None, *, tracker=None, verifier=None,
+                 embedder=None, keypoints=None, detector=None, gallery=None, target_person: str | None = None) -> None:
+        self.config = config or RgbdFollowConfig()
+        self.camera = camera
+        parts = build_parts(self.config, camera=camera, tracker=tracker, verifier=verifier, embedder=embedder, keypoints=keypoints,
+                            detector=detector, gallery=gallery, target_person=target_person)
+        self.lock = RgbdLock(camera, self.config, parts.tracker, parts.verifier, parts.embedder, parts.keypoints,
+                             parts.detector)
+        self.supervisor = Supervisor(self.config.follow.supervisor)
+        self.path = TargetPath(self.config.follow.pursuit)
+        self.command = STOPPED
+        self._last_stamp: int | None = None
+        self._last_cmd_ns: int | None = None
+        self.timing = 0.0
+
+    @property
+    def state(self) -> State:
+        """The supervisor's current state."""
+        return self.supervisor.state
+
+    def start(self, frame: RgbdFrame, box: Box) -> None:
+        """Lock on the worker's box in ``frame`` (seed 001 annotates the first frame; or the lidar target's box)."""
+        self.lock.start(frame, box)
+
+    def tick(self, now_ns: int) -> Command:
+        """The command in force at ``now_ns`` (receive clock); zero once the frames are stale."""
+        if self.supervisor.tick(now_ns) is State.FAILSAFE:
+            self.command = STOPPED
+        return self.command
+
+    def _input_problem(self, frame: RgbdFrame) -> str:
+        """Why this frame cannot be trusted: a clock jump or a depth image without any valid pixel ('' if none)."""
+        last, self._last_stamp = self._last_stamp, frame.stamp_ns
+        if last is not None:
+            step = (frame.stamp_ns - last) * 1e-9
+            if step < 0 or step > self.config.follow.supervisor.max_clock_step_s:
+                self.lock.reset_all()
+                self.path.clear()
+                return f"frame clock jumped by {step:+.3f} s"
+        if frame.valid_depth_fraction == 0.0:
+            return "the depth image has no valid pixel (blinded or disconnected depth sensor)"
+        return ""
+
+    def on_frame(self, frame: RgbdFrame, base_pose: np.ndarray | None, received_ns: int) -> RgbdStep:
+        """Process one frame: the new state and command (also returned by :meth:`tick` until the next frame)."""
+        t0 = time.perf_counter()
+        cfg = self.config.follow
+        pose = np.zeros(3) if base_pose is None else np.asarray(base_pose, float)
+        problem = self._input_problem(frame)
+        if problem:
+            st = RgbdLockStatus(self.lock.status, events=[problem])
+        else:
+            st = self.lock.update(frame, pose)
+        target_xy = dist = None
+        if st.position is not None and st.status in ("locked", "verifying"):
+            xy = np.asarray(st.position[:2], float)
+            rng = float(np.hypot(*xy))
+            target_xy = xy * (1.0 + cfg.target.centre_offset / max(rng, 1e-6))  # the depth is the body's near surface
+            dist = rng + cfg.target.centre_offset - cfg.front_offset
+            if st.status == "locked":
+                self.path.add(st.position_fixed)
+        scan = pseudo_laser(frame.depth, self.camera, self.config.pseudo_laser)
+        obstacles = depth_obstacles(frame.depth, self.camera, cfg, self.config.pseudo_laser, target_xy, scan=scan)
+        if not problem and obstacles.invalid_fraction > cfg.supervisor.max_invalid_fraction:
+            problem = f"{obstacles.invalid_fraction:.0%} of the pseudo-laser columns have no depth"
+        why = ""
+        if obstacles.emergency:
+            why = f"obstacle {obstacles.distances.min():.2f} m ahead ({int(obstacles.sizes.max())} pseudo-laser points)"
+        n_tr = len(self.supervisor.transitions)
+        state = self.supervisor.decide(Situation(frame.stamp_ns, problem, why, st.status, dist), received_ns)
+        self.command = self._command(state, pose, st, target_xy, dist, obstacles, scan.points, received_ns)
+        self.timing = time.perf_counter() - t0
+        step = FollowStep(frame.stamp_ns, state, self.supervisor.reason, self.command,
+                          0 if target_xy is not None else None, target_xy, dist, obstacles, st.status,
+                          self.supervisor.transitions[n_tr:], list(st.events))
+        return RgbdStep(step, st.box, None if target_xy is None else np.r_[target_xy, st.position[2]], st)
+
+    def _command(self, state: State, pose, st: RgbdLockStatus, target_xy, dist, obstacles, points,
+                 now_ns: int) -> Command:
+        """Pure pursuit in ``follow``, in-place rotation in ``rotate``, zero otherwise; acceleration limited."""
+        cfg = self.config.follow
+        pc = cfg.pursuit
+        dt = 0.0 if self._last_cmd_ns is None else (now_ns - self._last_cmd_ns) * 1e-9
+        self._last_cmd_ns = now_ns
+        if state is State.FOLLOW and target_xy is not None and st.position_fixed is not None:
+            self.path.prune(pose)
+            los = target_xy / max(float(np.hypot(*target_xy)), 1e-6)
+            c, s = np.cos(pose[2]), np.sin(pose[2])
+            vel = st.velocity
+            radial = float(los[0] * (c * vel[0] + s * vel[1]) + los[1] * (-s * vel[0] + c * vel[1]))
+            speed = follow_speed(dist, radial, pc, obstacles.free - cfg.obstacles.distance)
+            others = points
+            if others.shape[0]:
+                far = np.hypot(others[:, 0] - target_xy[0], others[:, 1] - target_xy[1]) > cfg.obstacles.target_clearance
+                others = others[far]
+            cmd = pursuit_command(pose, self.path, st.position_fixed, speed, pc, others,
+                                  cfg.half_width + cfg.obstacles.lateral_margin, cfg.front_offset + cfg.obstacles.distance)
+            return rate_limit(cmd, self.command, dt, pc)
+        if state is State.ROTATE and target_xy is not None:
+            return rotate_command(float(np.arctan2(target_xy[1], target_xy[0])), pc)
+        return STOPPED

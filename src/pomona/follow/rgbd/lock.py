@@ -1,0 +1,343 @@
+"""Which box is the worker: the visual tracker's lock, its re-identification triggers and re-acquisition (seed 001 §2.2.3, §2.3.2).
+
+Seed 001 tracks the worker with a single-object tracker (DiMP) and calls a person
+re-identification network only at critical moments: "sudden changes in the
+target's position between consecutive frames trigger the human re-identification
+module" (§2.3.1), and so do the target's disappearance and reappearance (§2.2.3).
+"If the mechanism is activated, the robot immediately pauses. Once the human
+re-identification module completes the sampling and matching ... if the match is
+successful, following resumes; if the match fails, the DIMP filter update is
+suspended, and target matching continues until the correct following target is
+relocked" (§2.3.2). :class:`RgbdLock` holds the same four statuses as the lidar
+:class:`~pomona.follow.target.TargetLock`, so the supervisor is unchanged:
+
+* ``none`` — nothing locked. :meth:`RgbdLock.start` locks on a given box (the
+  seed annotates the first frame by hand; the lidar target projected into the
+  image does the same); with ``acquire`` on, the nearest person the detector finds
+  1–3 m ahead (seed 000's range) is locked — with a gallery and a named worker only
+  one the gallery identifies as that worker;
+* ``locked`` — the tracker's box is the target; its depth (elliptical mask, eqs.
+  1–3) and the pinhole model give its position (base_link, then the fixed frame by
+  odometry). A position ``jump_distance`` away from where the target's motion put
+  it starts a verification (*sudden jump*); a tracker failure, a score below
+  ``tracker.min_score`` or no valid depth for ``lost_after_s`` is a
+  *disappearance*: the lock is ``lost``. While locked, every ``learn_every``-th
+  frame whose keypoint check passes teaches the verifier the target's appearance;
+* ``verifying`` — the robot pauses; ``reid.samples`` embeddings of the box (each
+  passing the keypoint check, seed: "complete human keypoints (head and feet)")
+  are put to the verifier: accepted → ``locked``, rejected → ``lost``. Nothing is
+  learned meanwhile (seed: the template is not contaminated);
+* ``lost`` — the robot stops; every frame the detector's person boxes that pass
+  the keypoint check are embedded and the best match is verified (*reappearance*).
+  ``reid.samples`` accepted frames in a row at one place re-initialise the tracker
+  on that box → ``locked``. The lock never moves to another person silently.
+
+With ``reid.enabled = false`` the lock is the tracker alone (seed Table 4's DiMP
+row): no verification, and after a tracker failure the detector's box nearest the
+target's predicted position is taken without asking who it is.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from pomona.follow.rgbd.box import Box
+from pomona.follow.rgbd.camera import CameraModel
+from pomona.follow.rgbd.config import RgbdFollowConfig
+from pomona.follow.rgbd.depth import DepthEstimate, target_depth, target_position
+from pomona.follow.rgbd.frame import RgbdFrame
+from pomona.follow.rgbd.refine import occluded_share, refine_box
+from pomona.follow.verify import Verifier
+from pomona.geometry import se2_compose
+
+
+@dataclass
+class RgbdLockStatus:
+    """What the lock says after a frame: status, the target box, its position (base_link and fixed frame)."""
+
+    status: str  # none / locked / verifying / lost (the supervisor's Situation.lock)
+    box: Box | None = None
+    position: np.ndarray | None = None  # (3,) base_link, the box centre at the masked depth
+    position_fixed: np.ndarray | None = None  # (2,) fixed (odom) frame
+    velocity: np.ndarray = field(default_factory=lambda: np.zeros(2))  # fixed frame, m/s
+    depth: DepthEstimate | None = None
+    score: float = 0.0
+    trigger: str = ""
+    events: list[str] = field(default_factory=list)
+
+
+def _to_fixed(base_pose: np.ndarray, p_base: np.ndarray) -> np.ndarray:
+    """A base_link point's (x, y) in the fixed frame of ``base_pose`` (x, y, yaw)."""
+    return se2_compose(base_pose, np.array([p_base[0], p_base[1], 0.0]))[:2]
+
+
+class RgbdLock:
+    """Target box lock with re-identification (see the module docstring); one :meth:`update` per frame."""
+
+    def __init__(self, camera: CameraModel, cfg: RgbdFollowConfig, tracker, verifier: Verifier | None,
+                 embedder=None, keypoints=None, detector=None) -> None:
+        self.camera = camera
+        self.cfg = cfg
+        self.tracker = tracker
+        self.verifier = verifier
+        self.embedder = embedder
+        self.keypoints = keypoints
+        self.detector = detector
+        self.reset_all()
+
+    # ---- state
+    def reset_all(self) -> None:
+        """Forget the target: back to ``none``."""
+        self.status = "none"
+        self._last: np.ndarray | None = None  # fixed-frame position of the last good observation
+        self._last_ns: int | None = None
+        self._vel = np.zeros(2)
+        self._frames = 0
+        self._samples: list[np.ndarray] = []
+        self._verify_since: int | None = None
+        self._streak: list[tuple[Box, np.ndarray]] = []
+        self._pending_box: Box | None = None
+        self._last_depth = float("nan")
+
+    def start(self, frame: RgbdFrame, box: Box) -> None:
+        """Lock on ``box`` in ``frame`` (seed 001: the first frame is annotated by hand)."""
+        clipped = box.clip(frame.shape[1], frame.shape[0])
+        if clipped is None:
+            from pomona.errors import InputError
+
+            raise InputError(f"the start box {box} lies outside the {frame.shape[1]}×{frame.shape[0]} image")
+        self.tracker.init(frame.rgb, clipped)
+        self.status = "locked"
+        self._last = None
+        self._last_ns = None
+        self._pending_box = clipped
+
+    def predicted(self, stamp_ns: int) -> np.ndarray | None:
+        """Where the target should be now (fixed frame): the last position moved by its velocity (≤ 1 s)."""
+        if self._last is None or self._last_ns is None:
+            return None
+        dt = min(max((stamp_ns - self._last_ns) * 1e-9, 0.0), 1.0)
+        return self._last + self._vel * dt
+
+    # ---- per frame
+    def update(self, frame: RgbdFrame, base_pose: np.ndarray) -> RgbdLockStatus:
+        """Advance the lock by one frame; ``base_pose`` is base_link's (x, y, yaw) in the fixed frame."""
+        events: list[str] = []
+        self._frames += 1
+        if self.status == "none":
+            return self._acquire(frame, base_pose, events)
+        if self.status == "lost":
+            return self._reacquire(frame, base_pose, events)
+        return self._track(frame, base_pose, events)
+
+    def _observe(self, frame: RgbdFrame, box: Box, base_pose: np.ndarray):
+        """Depth and position of ``box``: ``(estimate, p_base or None, p_fixed or None)``."""
+        est = target_depth(frame.depth, box, self.cfg.depth)
+        if not est.ok:
+            return est, None, None
+        p = target_position(self.camera, box, est)
+        return est, p, _to_fixed(base_pose, p)
+
+    def _accept_position(self, stamp_ns: int, p_fixed: np.ndarray) -> None:
+        """A trusted observation: update the position and the (smoothed) velocity."""
+        if self._last is not None and self._last_ns is not None:
+            dt = (stamp_ns - self._last_ns) * 1e-9
+            if dt > 1e-3:
+                a = min(dt / max(self.cfg.lock.velocity_smoothing_s, 1e-3), 1.0)
+                self._vel = (1 - a) * self._vel + a * (p_fixed - self._last) / dt
+        self._last, self._last_ns = p_fixed.copy(), stamp_ns
+
+    def _status(self, box, est, p, pf, score, trigger="", events=None) -> RgbdLockStatus:
+        return RgbdLockStatus(self.status, box, p, pf, self._vel.copy(), est, float(score), trigger, events or [])
+
+    def _track(self, frame: RgbdFrame, base_pose: np.ndarray, events: list[str]) -> RgbdLockStatus:
+        lc = self.cfg.lock
+        if self._pending_box is not None:  # the first frame after start(): the box given is the observation
+            box, score, self._pending_box = self._pending_box, 1.0, None
+        else:
+            res = self.tracker.update(frame.rgb)
+            box, score = res.box, res.score
+        stamp = frame.stamp_ns
+        if box is None or score < self.cfg.tracker.min_score:
+            why = "the tracker lost the target" if box is None else f"tracker score {score:.2f} < {self.cfg.tracker.min_score:g}"
+            return self._lose(frame, events, f"disappearance: {why}", score)
+        est, p, pf = self._observe(frame, box, base_pose)
+        if pf is None:
+            if self._last_ns is not None and (stamp - self._last_ns) * 1e-9 > lc.lost_after_s:
+                return self._lose(frame, events, f"disappearance: no valid depth for the target ({est.reason})", score)
+            return self._status(box, est, None, None, score, events=events)
+        if self.status == "verifying":
+            return self._verify(frame, box, est, p, pf, score, events)
+        pred = self.predicted(stamp)
+        jump = float(np.hypot(*(pf - pred))) if pred is not None else 0.0
+        hidden = occluded_share(frame.depth, box, self._last_depth, self.cfg.refine, self.cfg.depth)
+        if self.cfg.reid.enabled and hidden > self.cfg.refine.max_share:
+            # something passes in front: the box's depth and appearance are about to be the occluder's, so the
+            # target counts as gone (the robot stops) until the detector and ReID find it again
+            return self._lose(frame, events, f"occlusion: {hidden:.0%} of the target's mask is nearer than the target",
+                              score, "occlusion")
+        if self.cfg.reid.enabled and jump > lc.jump_distance:
+            self.status, self._samples, self._verify_since = "verifying", [], stamp
+            events.append(f"sudden jump: the target moved {jump:.2f} m from where it was going; re-identifying")
+            return self._verify(frame, box, est, p, pf, score, events, trigger="jump")
+        box = self._refine(frame, box, est)
+        self._smooth_depth(est.depth, stamp)
+        self._accept_position(stamp, pf)
+        if self.cfg.reid.enabled and self.verifier is not None and self._frames % lc.learn_every == 0:
+            emb = self._embed_checked(frame, box)
+            if emb is not None:
+                self.verifier.learn(emb)
+        return self._status(box, est, p, pf, score, events=events)
+
+    def _smooth_depth(self, z: float, stamp_ns: int) -> None:
+        """The target's reference depth for the occlusion trigger: an exponential average of its masked depth."""
+        if not np.isfinite(self._last_depth) or self._last_ns is None:
+            self._last_depth = z
+            return
+        dt = max((stamp_ns - self._last_ns) * 1e-9, 0.0)
+        a = min(dt / self.cfg.refine.depth_smoothing_s, 1.0)
+        self._last_depth = (1 - a) * self._last_depth + a * z
+
+    def _refine(self, frame: RgbdFrame, box: Box, est: DepthEstimate) -> Box:
+        """The box fitted to the person's depth silhouette; the tracker restarts on it when they differ."""
+        rc = self.cfg.refine
+        if not rc.enabled:
+            return box
+        fit = refine_box(frame.depth, box, est.depth, self.camera, rc, self.cfg.depth)
+        if fit is None:
+            return box
+        if fit.iou(box) < rc.reinit_iou:  # KCF and MOSSE keep the first box's size: give them the body's
+            self.tracker.init(frame.rgb, fit)
+        return fit
+
+    def _embed_checked(self, frame: RgbdFrame, box: Box) -> np.ndarray | None:
+        """The box's embedding when the keypoint check passes (seed: head and feet visible), else None."""
+        if self.embedder is None:
+            return None
+        if self.keypoints is not None and not self.keypoints.check(frame.rgb, frame.depth, box).ok:
+            return None
+        return self.embedder.embed(frame.rgb, frame.depth, box)
+
+    def _verify(self, frame, box, est, p, pf, score, events, trigger="") -> RgbdLockStatus:
+        """Collect ``reid.samples`` embeddings of the tracked box, then accept (locked) or reject (lost)."""
+        if self.verifier is None or not self.verifier.ready():
+            # nothing to compare with: conservative (seed §3.2.2 prefers a correct loss to a wrong track)
+            return self._lose(frame, events, "no appearance model to re-identify with yet", score, trigger)
+        emb = self._embed_checked(frame, box)
+        if emb is not None:
+            self._samples.append(emb)
+        if len(self._samples) >= self.cfg.reid.samples:
+            verdict = self.verifier.verify(self._samples)
+            self._samples = []
+            if verdict.accepted:
+                self.status = "locked"
+                self._last, self._last_ns = None, None
+                self._last_depth = est.depth
+                self._accept_position(frame.stamp_ns, pf)
+                events.append(f"re-identified: it is the target (distance {verdict.distance:.3f})")
+                return self._status(box, est, p, pf, score, trigger, events)
+            return self._lose(frame, events, f"re-identification rejected the box (distance {verdict.distance:.3f})",
+                              score, trigger)
+        if self._verify_since is not None and (frame.stamp_ns - self._verify_since) * 1e-9 > self.cfg.lock.max_verify_s:
+            return self._lose(frame, events, "re-identification found no view with head and feet in time", score, trigger)
+        return self._status(box, est, p, pf, score, trigger, events)
+
+    def _lose(self, frame, events, why: str, score: float, trigger: str = "") -> RgbdLockStatus:
+        self.status = "lost"
+        self._samples, self._streak, self._verify_since = [], [], None
+        self.tracker.reset()
+        events.append(f"target lost ({why})")
+        return self._status(None, None, None, None, score, trigger or "disappearance", events)
+
+    # ---- finding the target again
+    def _candidates(self, frame: RgbdFrame, base_pose: np.ndarray):
+        """The detector's person boxes with a valid depth: ``[(box, p_base, p_fixed)]``."""
+        if self.detector is None:
+            return []
+        out = []
+        for det in self.detector.detect(frame.rgb, frame.depth):
+            box = det.box.clip(frame.shape[1], frame.shape[0])
+            if box is None:
+                continue
+            est, p, pf = self._observe(frame, box, base_pose)
+            if pf is not None:
+                out.append((box, p, pf))
+        return out
+
+    def _acquire(self, frame: RgbdFrame, base_pose: np.ndarray, events: list[str]) -> RgbdLockStatus:
+        """Lock on the nearest person 1–3 m ahead (with a gallery: one identified as the named worker)."""
+        lc = self.cfg.lock
+        if not lc.acquire:
+            return self._status(None, None, None, None, 0.0, events=events)
+        front = self.cfg.follow.front_offset
+        best = None
+        for box, p, pf in self._candidates(frame, base_pose):
+            d = float(np.hypot(p[0], p[1]))
+            ahead = abs(np.degrees(np.arctan2(p[1], p[0]))) <= self.cfg.follow.target.acquire_half_angle_deg
+            lo, hi = self.cfg.follow.target.acquire_range
+            if not (ahead and lo <= d - front <= hi):  # seed 000: the worker is followed 1–3 m ahead
+                continue
+            if self._gallery_mode():
+                emb = self._embed_checked(frame, box)
+                if emb is None or not self.verifier.verify([emb]).accepted:
+                    continue
+            if best is None or d < best[0]:
+                best = (d, box, p, pf)
+        if best is None:
+            return self._status(None, None, None, None, 0.0, events=events)
+        _, box, p, pf = best
+        self.tracker.init(frame.rgb, box)
+        self._last_depth = float("nan")
+        self.status = "locked"
+        self._accept_position(frame.stamp_ns, pf)
+        events.append(f"locked on the person {np.hypot(p[0], p[1]):.2f} m ahead")
+        return self._status(box, None, p, pf, 1.0, events=events)
+
+    def _gallery_mode(self) -> bool:
+        return bool(self.cfg.reid.enabled and self.verifier is not None and getattr(self.verifier, "has_gallery", False)
+                    and self.verifier.ready())
+
+    def _reacquire(self, frame: RgbdFrame, base_pose: np.ndarray, events: list[str]) -> RgbdLockStatus:
+        """Seed §2.3.2: "target matching continues until the correct following target is relocked"."""
+        cands = self._candidates(frame, base_pose)
+        pick = None
+        if not self.cfg.reid.enabled or self.verifier is None or not self.verifier.ready():
+            pred = self.predicted(frame.stamp_ns)
+            if cands:  # the tracker alone: the box nearest where the target should be, whoever it is
+                key = (lambda c: float(np.hypot(*(c[2] - pred)))) if pred is not None else (lambda c: float(np.hypot(*c[1][:2])))
+                box, p, pf = min(cands, key=key)
+                if pred is None or key((box, p, pf)) <= self.cfg.lock.reacquire_radius:
+                    pick = (box, p, pf)
+            if pick is None:
+                return self._status(None, None, None, None, 0.0, events=events)
+        else:
+            scored = []
+            for box, p, pf in cands:
+                emb = self._embed_checked(frame, box)
+                if emb is None:
+                    continue
+                v = self.verifier.verify([emb])
+                if v.accepted:
+                    scored.append((v.distance, box, p, pf))
+            if not scored:
+                self._streak = []
+                return self._status(None, None, None, None, 0.0, events=events)
+            _, box, p, pf = min(scored, key=lambda s: s[0])
+            if self._streak and float(np.hypot(*(self._streak[-1][1] - pf))) > self.cfg.lock.jump_distance:
+                self._streak = []
+            self._streak.append((box, pf))
+            if len(self._streak) < self.cfg.reid.samples:
+                return self._status(None, None, None, None, 0.0, events=events)
+            pick = (box, p, pf)
+        box, p, pf = pick
+        self.tracker.init(frame.rgb, box)
+        self.status = "locked"
+        self._streak = []
+        self._last_depth = float("nan")
+        self._last, self._last_ns = None, None
+        self._accept_position(frame.stamp_ns, pf)
+        events.append("reappearance: re-identified and relocked" if self.cfg.reid.enabled
+                      else "relocked on the nearest person (no re-identification)")
+        return self._status(box, None, p, pf, 1.0, "reappearance", events)
