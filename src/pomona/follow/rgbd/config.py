@@ -57,6 +57,11 @@ class RgbdLockConfig(ConfigModel):
     max_verify_s: float = Field(2.0, gt=0, description="no view passing the keypoint check within this → lost (s)")
     reacquire_radius: float = Field(1.5, gt=0, description="tracker alone (reid off): after a loss, the detector's box "
                                     "nearest the predicted target within this is taken (m)")
+    near_factor: float = Field(2.0, ge=1, description="a candidate where the target should be is accepted up to this × "
+                               "the verifier's distance limit (ReID distance = 1 − cosine)")
+    search_radius: float = Field(0.8, gt=0, description="'where the target should be': within this of its prediction (m) ...")
+    search_growth: float = Field(0.5, ge=0, description="... plus this many m per second since it was last seen")
+    search_max: float = Field(2.5, gt=0, description="cap on that radius (m)")
     velocity_smoothing_s: float = Field(0.3, gt=0, description="time constant of the target's velocity estimate (s)")
 
 

@@ -295,6 +295,14 @@ class RgbdLock:
         events.append(f"locked on the person {np.hypot(p[0], p[1]):.2f} m ahead")
         return self._status(box, None, p, pf, 1.0, events=events)
 
+    def _search_radius(self, stamp_ns: int) -> float:
+        """How far from the prediction a candidate counts as *where the target should be* (grows with time)."""
+        lc = self.cfg.lock
+        if self._last_ns is None:
+            return 0.0
+        dt = max((stamp_ns - self._last_ns) * 1e-9, 0.0)
+        return min(lc.search_radius + lc.search_growth * dt, lc.search_max)
+
     def _gallery_mode(self) -> bool:
         return bool(self.cfg.reid.enabled and self.verifier is not None and getattr(self.verifier, "has_gallery", False)
                     and self.verifier.ready())
@@ -314,11 +322,16 @@ class RgbdLock:
                 return self._status(None, None, None, None, 0.0, events=events)
         else:
             scored = []
+            pred = self.predicted(frame.stamp_ns)
+            radius = self._search_radius(frame.stamp_ns)
             for box, p, pf in cands:
                 emb = self._embed_checked(frame, box)
                 if emb is None:
                     continue
-                v = self.verifier.verify([emb])
+                # where the target should be, appearance may differ more (distance, pose, light): position is
+                # strong evidence a few seconds after a loss (as the lidar lock's position_accept)
+                near = pred is not None and float(np.hypot(*(pf - pred))) <= radius
+                v = self.verifier.verify([emb], self.cfg.lock.near_factor if near else 1.0)
                 if v.accepted:
                     scored.append((v.distance, box, p, pf))
             if not scored:
