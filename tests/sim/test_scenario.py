@@ -13,7 +13,7 @@ from pomona.sim.scenario import Scenario, WalkerConfig, load_scenario
 from pomona.sim.walker import WalkerScript
 
 BUILTINS = ["apple-i-trellis", "apple-i-trellis-flowering", "apple-row-navigation", "apple-v-trellis",
-            "apple-v-trellis-flowering", "citrus-following", "follow-rgbd", "follow-rgbd-similar", "follow-yard", "kitchen-counting", "orchard-follow",
+            "apple-v-trellis-flowering", "citrus-following", "follow-fusion", "follow-rgbd", "follow-rgbd-similar", "follow-yard", "kitchen-counting", "orchard-follow",
             "rows-centre", "rows-near", "rows-room", "rows-uturn", "rows-wide"]
 
 
@@ -137,7 +137,7 @@ def test_scenario_needs_a_name(tmp_path):
 
 def test_unknown_scenario_lists_builtins():
     with pytest.raises(ConfigError, match=r"unknown scenario 'citrus'; built-in: apple-i-trellis, apple-i-trellis-flowering, apple-row-navigation, "
-                       r"apple-v-trellis, apple-v-trellis-flowering, citrus-following, follow-rgbd, follow-rgbd-similar, follow-yard, kitchen-counting, "
+                       r"apple-v-trellis, apple-v-trellis-flowering, citrus-following, follow-fusion, follow-rgbd, follow-rgbd-similar, follow-yard, kitchen-counting, "
                        r"orchard-follow, rows-centre, rows-near, rows-room, rows-uturn, rows-wide"):
         load_scenario("citrus")
 

@@ -9,6 +9,7 @@ from typing import Annotated, Optional
 import typer
 
 from pomona.cli.common import _stderr, clean_errors
+from pomona.errors import ConfigError
 
 app = typer.Typer(help="Follow a worker (seeds 000/001): closed-loop simulation, offline replay, fault injection.",
                   no_args_is_help=True)
@@ -43,6 +44,17 @@ def sim(
     overrides: Overrides = None,
     overwrite: Annotated[bool, typer.Option("--overwrite", help="Replace --out if it exists.")] = False,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress bar.")] = False,
+    sensor: Annotated[str, typer.Option("--sensor", help="lidar (seed 000), rgbd (seed 001: the scenario's camera) or "
+                                        "fused (lidar tracking + camera re-identification and obstacles).")] = "lidar",
+    rgbd_config: Annotated[Optional[Path], typer.Option("--rgbd-config", help="YAML of RgbdFollowConfig (rgbd, fused).")] = None,
+    rgbd_overrides: Annotated[Optional[list[str]], typer.Option("--rgbd-set", help="Override an RgbdFollowConfig value, "
+                                                                "e.g. --rgbd-set reid.enabled=false.")] = None,
+    gallery: Annotated[Optional[Path], typer.Option("--gallery", help="A ReID gallery (pomona follow gallery build|sim): "
+                                                    "verify against the worker's photos instead of what was learned online.")] = None,
+    person: Annotated[Optional[str], typer.Option("--person", help="The gallery id of the worker to follow (default: "
+                                                  "the --target walker's id).")] = None,
+    init: Annotated[str, typer.Option("--init", help="rgbd: truth (the first frame's box given, as seed 001 annotates "
+                                      "it) or detect (the nearest person 1–3 m ahead).")] = "truth",
 ) -> None:
     """Drive the simulated robot on the supervisor's commands; report CT/CL/WT/WL, errors, collisions and stops."""
     from pomona.cli.main import _run_with_progress
@@ -56,10 +68,21 @@ def sim(
         if idx is not None:
             scn = load_scenario(scenario, list(scenario_set or []) + [f"walkers.{idx}.speed={speed}"])
     cfg = _follow_config(config, overrides)
-    run = _run_with_progress(lambda progress: run_follow(scn, seed, duration=duration, model=model, config=cfg,
-                                                         target_walker=target, out=out, overwrite=overwrite,
-                                                         progress=progress), f"following in {scn.name}", quiet)
+    if sensor == "lidar":
+        if rgbd_config or rgbd_overrides or gallery or person is not None:
+            raise ConfigError("--rgbd-config, --rgbd-set, --gallery and --person are for --sensor rgbd or fused")
+        runner = lambda progress: run_follow(scn, seed, duration=duration, model=model, config=cfg,  # noqa: E731
+                                             target_walker=target, out=out, overwrite=overwrite, progress=progress)
+    elif sensor in ("rgbd", "fused"):
+        if out is not None:
+            raise ConfigError("--out (the run's MCAP) is written for --sensor lidar only")
+        runner, cfg = _camera_runner(sensor, scn, seed, duration, model, cfg, config, overrides, target, rgbd_config,
+                                     rgbd_overrides, gallery, person, init)
+    else:
+        raise ConfigError(f"--sensor must be lidar, rgbd or fused, not {sensor!r}")
+    run = _run_with_progress(runner, f"following in {scn.name} ({sensor})", quiet)
     report = score_run(run, cfg)
+    report["sensor"] = sensor
     report["speed_mps"] = speed
     report["transitions_log"] = [str(t) for t in run.transitions]
     _write_json(json_path, report)
@@ -69,6 +92,33 @@ def sim(
                f"{'n/a' if ctr is None else f'{ctr:.3f}'}; collisions {report['collisions']}; "
                f"emergency stops {report['emergency_stops']} ({report['emergency_stops_justified']} justified); "
                f"wrote {json_path}" + (f" and {out}" if out else ""))
+
+
+def _camera_runner(sensor, scn, seed, duration, model, cfg, config, overrides, target, rgbd_config, rgbd_overrides,
+                   gallery, person, init):
+    """The run function for ``--sensor rgbd|fused`` and the FollowConfig its report is scored with."""
+    from pomona.config import load_config
+    from pomona.follow.rgbd.config import RgbdFollowConfig
+    from pomona.follow.rgbd.factory import make_embedder
+    from pomona.follow.rgbd.gallery import Gallery
+
+    rcfg = load_config(RgbdFollowConfig, rgbd_config, rgbd_overrides or [])
+    kwargs = {}
+    if gallery is not None:
+        g = Gallery.load(gallery)
+        g.check_embedder(make_embedder(rcfg))
+        kwargs = {"gallery": g, "target_person": person if person is not None else str(target)}
+    if sensor == "rgbd":
+        from pomona.followsim.rgbd_runner import run_follow_rgbd
+
+        if config is not None or overrides:  # the FollowConfig options set the camera path's follow section
+            rcfg.follow = cfg
+        return (lambda progress: run_follow_rgbd(scn, seed, duration=duration, config=rcfg, target_walker=target,
+                                                 init=init, follower_kwargs=kwargs, progress=progress)), rcfg.follow
+    from pomona.followsim.fused_runner import run_follow_fused
+
+    return (lambda progress: run_follow_fused(scn, seed, duration=duration, model=model, config=cfg, rgbd_config=rcfg,
+                                              target_walker=target, follower_kwargs=kwargs, progress=progress)), cfg
 
 
 @app.command()
@@ -125,3 +175,8 @@ def faults(
     typer.echo(f"{runs} runs: {summary['violations']} invariant violations ({by}); wrote {json_path}")
     if summary["violations"]:
         _stderr().print(f"{len(summary['failed_runs'])} runs violated an invariant (seeds in {json_path})")
+
+
+from pomona.cli.follow_gallery import gallery_app as _gallery_app  # noqa: E402
+
+app.add_typer(_gallery_app, name="gallery")

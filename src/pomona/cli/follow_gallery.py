@@ -17,7 +17,7 @@ import typer
 
 from pomona.cli.common import _stderr, clean_errors
 
-gallery_app = typer.Typer(help="The workers' ReID gallery (seed 001): build it from photos, show it.",
+gallery_app = typer.Typer(help="The workers' ReID gallery (seed 001): build it from photos or a simulated scenario, show it.",
                           no_args_is_help=True)
 
 
@@ -76,6 +76,33 @@ def build(
     for p, n in counts.items():
         typer.echo(f"  {p:<{width}}  {n} view{'s' if n != 1 else ''}")
     typer.echo(f"wrote {out}: {len(counts)} persons, {sum(counts.values())} views, {gallery.dim}-D {emb.describe()['name']}")
+
+
+@gallery_app.command("sim")
+@clean_errors
+def sim_cmd(
+    scenario: Annotated[str, typer.Argument(help="A scenario with a camera, e.g. follow-rgbd-similar.")],
+    out: Annotated[Path, typer.Option("--out", "-o", help="The gallery file to write (.npz).")],
+    seed: Annotated[int, typer.Option("--seed", help="The run's seed (drawn clothing depends on it).")] = 0,
+    distance: Annotated[float, typer.Option("--distance", help="Each worker stands this far in front of the camera (m).")] = 2.5,
+    scenario_set: Annotated[Optional[list[str]], typer.Option("--scenario-set", help="Override a scenario value.")] = None,
+    overrides: Annotated[Optional[list[str]], typer.Option("--set", help="Override a HueSatConfig value.")] = None,
+    overwrite: Annotated[bool, typer.Option("--overwrite", help="Replace --out if it exists.")] = False,
+) -> None:
+    """Photograph every walker of a simulated scenario from four directions (seed 001) and write the gallery."""
+    from pomona.errors import InputError
+    from pomona.followsim.gallery import sim_gallery
+    from pomona.sim.scenario import load_scenario
+
+    if out.exists() and not overwrite:
+        raise InputError("exists (use --overwrite to replace it)", path=out)
+    scn = load_scenario(scenario, list(scenario_set or []))
+    emb = _embedder("huesat", None, (128, 256), (0.485, 0.456, 0.406), (0.229, 0.224, 0.225), overrides)
+    gallery = sim_gallery(scn, seed, emb, distance)
+    gallery.save(out)
+    counts = gallery.view_counts()
+    typer.echo(f"wrote {out}: {len(counts)} persons ({', '.join(f'{p}: {n} views' for p, n in counts.items())}), "
+               f"{gallery.dim}-D huesat")
 
 
 @gallery_app.command()

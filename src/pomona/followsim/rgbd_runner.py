@@ -89,7 +89,7 @@ def run_follow_rgbd(scn: Scenario, seed: int, *, duration: float | None = None, 
     times = np.arange(int(np.floor(sim.duration / period + 1e-9)) + 1) * period
     times = times[times + frame_latency <= sim.duration]
     n_tick, last_delivery, started = 0, -np.inf, init == "detect"
-    renderer = CameraRenderer(sim.world, cam)
+    renderer = CameraRenderer(sim.world, cam, seed=sim.seed)
     truth = CameraTruth(sim.world, cam)
     try:
         for i, t0 in enumerate(times):

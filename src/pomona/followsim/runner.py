@@ -44,6 +44,8 @@ HAZARD_TOLERANCE = 0.05
 
 #: ``filter(i, t, scan, pose) -> (scan or None, pose)``: what the follower sees of scan ``i``.
 ScanFilter = Callable[[int, float, LaserScan, np.ndarray], tuple[LaserScan | None, np.ndarray]]
+#: ``factory(sim) -> (follower, before_scan(t) or None, close() or None)``: a follower other than the lidar one.
+FollowerFactory = Callable[[Simulation], tuple]
 
 
 @dataclass
@@ -122,8 +124,14 @@ def run_follow(scn: Scenario, seed: int, *, duration: float | None = None, model
                config: FollowConfig | None = None, tracker_config: PeopleTrackerConfig | None = None,
                target_walker: int = 0, scan_filter: ScanFilter | None = None, tick_hz: float = 50.0,
                out: str | Path | None = None, overwrite: bool = False, min_visible_beams: int = 3,
-               progress: Callable[[int, int], None] | None = None) -> FollowRun:
-    """Run ``scn`` closed loop with a :class:`Follower` driving the robot; see the module docstring."""
+               progress: Callable[[int, int], None] | None = None,
+               follower_factory: FollowerFactory | None = None) -> FollowRun:
+    """Run ``scn`` closed loop with a :class:`Follower` driving the robot; see the module docstring.
+
+    ``follower_factory(sim) -> (follower, before_scan, close)`` replaces the lidar follower (e.g. the lidar +
+    camera :class:`~pomona.follow.rgbd.fused.FusedFollower`); ``before_scan(t)`` runs before each scan at ``t``
+    (it renders the camera frames due) and ``close()`` at the end.
+    """
     import time
 
     if scn.robot.mode != "external":
@@ -133,7 +141,11 @@ def run_follow(scn: Scenario, seed: int, *, duration: float | None = None, model
         raise ConfigError(f"scenario {scn.name!r} has no walker with id {target_walker} to follow")
     cfg = config or FollowConfig()
     sim = Simulation(scn, seed, duration)
-    follower = Follower(model, cfg, tracker_config)
+    before_scan = close_extra = None
+    if follower_factory is None:
+        follower = Follower(model, cfg, tracker_config)
+    else:
+        follower, before_scan, close_extra = follower_factory(sim)
     trunks = trunk_table(sim.world)  # static for the run
     frames, ticks, steps, decision = FrameLog(), TickLog(), [], []
     ns0 = int(scn.start_time_s) * 1_000_000_000
@@ -152,6 +164,8 @@ def run_follow(scn: Scenario, seed: int, *, duration: float | None = None, model
                 if bag is not None:
                     bag.tick(t_tick, cmd)
                 n_tick += 1
+            if before_scan is not None:
+                before_scan(float(t0))
             raw = sim.cast_scan(float(t0))
             scan = sim.laser_scan(raw, float(t0))
             pose = _odom_laser_pose(sim, float(t0))
@@ -182,6 +196,8 @@ def run_follow(scn: Scenario, seed: int, *, duration: float | None = None, model
         raise
     finally:
         sim.lidar.close()
+        if close_extra is not None:
+            close_extra()
     return FollowRun(scn.name, int(seed), sim.duration, target_walker, frames, ticks, steps,
                      list(follower.supervisor.transitions), decision, None if out is None else Path(out), trunks[0])
 

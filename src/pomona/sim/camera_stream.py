@@ -27,7 +27,7 @@ class CameraStream:
         self.times = np.arange(n) / cfg.rate_hz
         self.times = self.times[self.times <= sim.duration]
         self._next = 0
-        self.renderer = CameraRenderer(sim.world, cfg)
+        self.renderer = CameraRenderer(sim.world, cfg, seed=sim.seed)
 
     def topics(self) -> dict[str, str]:
         """Topic → message type written by this camera."""

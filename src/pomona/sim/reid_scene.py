@@ -142,7 +142,9 @@ def crop(image: np.ndarray, box) -> np.ndarray:
 class ReidStage:
     """A compiled ReID scene with its renderers; :meth:`close` (or ``with``) when done."""
 
-    def __init__(self, scn: Scenario, seed: int = 0) -> None:
+    def __init__(self, scn: Scenario, seed: int = 0, world=None) -> None:
+        """``world``: an already built world of ``scn`` (e.g. a :class:`~pomona.sim.recorder.Simulation`'s, so the
+        gallery shows the very clothing drawn for that run); otherwise one is built from ``seed``."""
         from pomona.sim.world import build_world
 
         if not scn.cameras:
@@ -151,7 +153,7 @@ class ReidStage:
             raise ConfigError(f"scenario {scn.name} has no camera")
         self.scn = scn
         self.camera = scn.cameras[0]
-        self.world = build_world(scn, np.random.default_rng(seed))
+        self.world = world if world is not None else build_world(scn, np.random.default_rng(seed))
         self._scripts = {w.id: w.script for w in self.world.walkers}
         self.renderer = CameraRenderer(self.world, self.camera, seed=seed)
         self.truth = CameraTruth(self.world, self.camera)

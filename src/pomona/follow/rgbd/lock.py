@@ -30,7 +30,17 @@ relocked" (§2.3.2). :class:`RgbdLock` holds the same four statuses as the lidar
 * ``lost`` — the robot stops; every frame the detector's person boxes that pass
   the keypoint check are embedded and the best match is verified (*reappearance*).
   ``reid.samples`` accepted frames in a row at one place re-initialise the tracker
-  on that box → ``locked``. The lock never moves to another person silently.
+  on that box → ``locked``. The lock never moves to another person silently: before
+  the verifier has an appearance model (``ready()`` false) only the detector's box
+  nearest where the target should be, within ``reacquire_radius``, is taken
+  (position is then the only evidence, as on the lidar lock), and none when there is
+  no position either.
+
+:meth:`RgbdLock.start` (and acquisition) is a new target: what was known of an
+earlier one, the verifier's online appearance model included, is forgotten. The
+no-depth timeout ``lost_after_s`` runs from the last good position, or from the
+first frame after :meth:`RgbdLock.start` when there has been none.
+:meth:`RgbdLock.clock_reset` makes a locked target lost after a frame-clock jump.
 
 With ``reid.enabled = false`` the lock is the tracker alone (seed Table 4's DiMP
 row): no verification, and after a tracker failure the detector's box nearest the
@@ -43,6 +53,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from pomona.errors import InputError
 from pomona.follow.rgbd.box import Box
 from pomona.follow.rgbd.camera import CameraModel
 from pomona.follow.rgbd.config import RgbdFollowConfig
@@ -99,20 +110,48 @@ class RgbdLock:
         self._verify_since: int | None = None
         self._streak: list[tuple[Box, np.ndarray]] = []
         self._pending_box: Box | None = None
+        self._started_ns: int | None = None  # first frame after start(): the no-depth timeout runs from here
         self._last_depth = float("nan")
 
+    def _forget_appearance(self) -> None:
+        """A new target: the verifier's online model starts afresh (a gallery is kept; as the lidar lock)."""
+        reset = getattr(self.verifier, "reset", None)
+        if reset is not None:
+            reset()
+
+    def _check_frame(self, frame: RgbdFrame) -> None:
+        if frame.shape != (self.camera.height, self.camera.width):
+            raise InputError(f"frame {frame.shape[1]}×{frame.shape[0]} does not match the "
+                             f"{self.camera.width}×{self.camera.height} camera model")
+
     def start(self, frame: RgbdFrame, box: Box) -> None:
-        """Lock on ``box`` in ``frame`` (seed 001: the first frame is annotated by hand)."""
+        """Lock on ``box`` in ``frame`` (seed 001: the first frame is annotated by hand); a new target.
+
+        Everything known about an earlier target (position, velocity, reference depth, the verifier's online
+        appearance model) is forgotten. InputError when the box lies outside the image.
+        """
+        self._check_frame(frame)
         clipped = box.clip(frame.shape[1], frame.shape[0])
         if clipped is None:
-            from pomona.errors import InputError
-
             raise InputError(f"the start box {box} lies outside the {frame.shape[1]}×{frame.shape[0]} image")
         self.tracker.init(frame.rgb, clipped)
+        self.reset_all()
+        self._forget_appearance()
         self.status = "locked"
-        self._last = None
-        self._last_ns = None
         self._pending_box = clipped
+
+    def clock_reset(self, stamp_ns: int) -> list[str]:
+        """The frame clock jumped: a locked target becomes lost, to be found again (as the lidar lock's
+        ``tracker_reset``); its appearance model and last position are kept, its velocity and timing are not."""
+        self._vel = np.zeros(2)
+        if self._last is not None:
+            self._last_ns = int(stamp_ns)
+        if self.status in ("locked", "verifying"):
+            self.status = "lost"
+            self._samples, self._streak, self._verify_since, self._pending_box = [], [], None, None
+            self.tracker.reset()
+            return ["target lost (frame clock jump)"]
+        return []
 
     def predicted(self, stamp_ns: int) -> np.ndarray | None:
         """Where the target should be now (fixed frame): the last position moved by its velocity (≤ 1 s)."""
@@ -125,6 +164,11 @@ class RgbdLock:
     def update(self, frame: RgbdFrame, base_pose: np.ndarray) -> RgbdLockStatus:
         """Advance the lock by one frame; ``base_pose`` is base_link's (x, y, yaw) in the fixed frame."""
         events: list[str] = []
+        self._check_frame(frame)
+        pose = np.asarray(base_pose, float).reshape(-1)
+        if pose.shape != (3,) or not np.all(np.isfinite(pose)):
+            raise InputError(f"base_pose must be a finite (x, y, yaw), not {np.asarray(base_pose).tolist()}")
+        base_pose = pose
         self._frames += 1
         if self.status == "none":
             return self._acquire(frame, base_pose, events)
@@ -156,6 +200,7 @@ class RgbdLock:
         lc = self.cfg.lock
         if self._pending_box is not None:  # the first frame after start(): the box given is the observation
             box, score, self._pending_box = self._pending_box, 1.0, None
+            self._started_ns = frame.stamp_ns
         else:
             res = self.tracker.update(frame.rgb)
             box, score = res.box, res.score
@@ -165,7 +210,8 @@ class RgbdLock:
             return self._lose(frame, events, f"disappearance: {why}", score)
         est, p, pf = self._observe(frame, box, base_pose)
         if pf is None:
-            if self._last_ns is not None and (stamp - self._last_ns) * 1e-9 > lc.lost_after_s:
+            since = self._last_ns if self._last_ns is not None else self._started_ns
+            if since is not None and (stamp - since) * 1e-9 > lc.lost_after_s:
                 return self._lose(frame, events, f"disappearance: no valid depth for the target ({est.reason})", score)
             return self._status(box, est, None, None, score, events=events)
         if self.status == "verifying":
@@ -289,6 +335,7 @@ class RgbdLock:
             return self._status(None, None, None, None, 0.0, events=events)
         _, box, p, pf = best
         self.tracker.init(frame.rgb, box)
+        self._forget_appearance()
         self._last_depth = float("nan")
         self.status = "locked"
         self._accept_position(frame.stamp_ns, pf)
@@ -311,9 +358,12 @@ class RgbdLock:
         """Seed §2.3.2: "target matching continues until the correct following target is relocked"."""
         cands = self._candidates(frame, base_pose)
         pick = None
-        if not self.cfg.reid.enabled or self.verifier is None or not self.verifier.ready():
+        blind = not self.cfg.reid.enabled
+        if blind or self.verifier is None or not self.verifier.ready():
             pred = self.predicted(frame.stamp_ns)
-            if cands:  # the tracker alone: the box nearest where the target should be, whoever it is
+            if pred is None and not blind:  # nothing to tell the target by (no appearance, no position): wait
+                return self._status(None, None, None, None, 0.0, events=events)
+            if cands:  # the box nearest where the target should be, whoever it is
                 key = (lambda c: float(np.hypot(*(c[2] - pred)))) if pred is not None else (lambda c: float(np.hypot(*c[1][:2])))
                 box, p, pf = min(cands, key=key)
                 if pred is None or key((box, p, pf)) <= self.cfg.lock.reacquire_radius:
@@ -351,6 +401,10 @@ class RgbdLock:
         self._last_depth = float("nan")
         self._last, self._last_ns = None, None
         self._accept_position(frame.stamp_ns, pf)
-        events.append("reappearance: re-identified and relocked" if self.cfg.reid.enabled
-                      else "relocked on the nearest person (no re-identification)")
+        if not self.cfg.reid.enabled:
+            events.append("relocked on the nearest person (no re-identification)")
+        elif self.verifier is None or not self.verifier.ready():
+            events.append("relocked on the person where the target should be (no appearance model yet)")
+        else:
+            events.append("reappearance: re-identified and relocked")
         return self._status(box, None, p, pf, 1.0, "reappearance", events)
