@@ -31,8 +31,10 @@ Here, per seed and environment (:data:`pomona.sim.reid_scene.TABLE3`):
   box is embedded and identified against the gallery (rank 1, the best view per
   person, :meth:`Gallery.identify`). Success: the predicted id is the person's.
 
-Reported: accuracy per group (pooled over seeds, and per seed), the rank-1
-margin (best minus runner-up cosine) and the true margin (the person's
+Reported: accuracy per group (pooled over seeds, and per seed), the share of
+trials both right and with a rank-1 margin of at least the verifier's
+``ReidConfig.margin`` (0.05: what :class:`ReidVerifier` would confirm rather than
+declare uncertain), the rank-1 margin (best minus runner-up cosine) and the true margin (the person's
 similarity minus the best other participant's: negative on a failure), twin
 confusions with ``--similar``, and the wall time per embedding (median, crops of
 the 640×480 scene views) and per gallery identify. Rendering is not timed.
@@ -55,6 +57,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from pomona.follow.rgbd.gallery import Gallery
+from pomona.follow.rgbd.reid import ReidConfig
 from pomona.sim.reid_scene import TABLE3, ReidStage, ReidView, reid_scenario
 
 #: Seed 001 Table 3: ReID accuracy (%) by environment and number of people.
@@ -63,6 +66,7 @@ SEED_TABLE3 = {"main_road": {3: 100, 5: 100, 7: 95}, "between_rows": {3: 100, 5:
 ENV_NAMES = {"main_road": "Orchard main road (medium)", "between_rows": "Between tree rows (low)",
              "lawn": "Lawn area (high)"}
 MIN_VISIBLE = 0.5  # a candidate must show at least half of itself
+VERIFY_MARGIN = ReidConfig().margin  # the verifier confirms a match only when it beats the runner-up by this
 
 
 @dataclass
@@ -224,6 +228,7 @@ def summarise(results: list[GroupResult], groups: list[int]) -> list[dict]:
                 "env": env, "n": n, "seed_accuracy": SEED_TABLE3[env].get(n),
                 "accuracy": 100.0 * sum(t.ok for t in tr) / len(tr), "trials": len(tr),
                 "per_seed": [round(100.0 * r.successes / max(len(r.trials), 1)) for r in rs],
+                "confident": 100.0 * sum(t.ok and t.margin >= VERIFY_MARGIN for t in tr) / len(tr),
                 "margin_median": float(np.median([t.margin for t in tr])),
                 "true_margin_median": float(np.median([t.true_margin for t in tr])),
                 "true_margin_min": float(np.min([t.true_margin for t in tr])),
@@ -236,16 +241,16 @@ def summarise(results: list[GroupResult], groups: list[int]) -> list[dict]:
 def print_table(rows: list[dict], title: str) -> None:
     """Seed 001 Table 3's layout (experiment, environment, persons, accuracy) with our figures beside the seed's."""
     print(f"\n{title}\n")
-    print("| Exp | Environment | Persons | Seed 001 | Sim (pooled) | per seed | median margin | median / min true margin "
-          "| skipped (vis < 0.5) | twin confusions |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
+    print(f"| Exp | Environment | Persons | Seed 001 | Sim (pooled) | per seed | right, margin ≥ {VERIFY_MARGIN:g} "
+          "| median margin | median / min true margin | skipped (vis < 0.5) | twin confusions |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
     last = None
     for i, r in enumerate(rows, 1):
         env = ENV_NAMES[r["env"]] if r["env"] != last else ""
         last = r["env"]
         seed_acc = "—" if r["seed_accuracy"] is None else f"{r['seed_accuracy']}%"
         print(f"| {i} | {env} | {r['n']} | {seed_acc} | {r['accuracy']:.1f}% ({r['trials']}) "
-              f"| {'/'.join(map(str, r['per_seed']))} | {r['margin_median']:.3f} "
+              f"| {'/'.join(map(str, r['per_seed']))} | {r['confident']:.0f}% | {r['margin_median']:.3f} "
               f"| {r['true_margin_median']:.3f} / {r['true_margin_min']:.3f} | {r['skipped']}/{r['appearances']} "
               f"| {r['twin_confusions']}/{r['failures']} |")
     ours = np.mean([r["accuracy"] for r in rows])

@@ -19,7 +19,10 @@ is wall clock (``time.perf_counter``) of one call, and the table gives the media
 * the visual tracker (``make_tracker``): started on the worker's true box in frame 0, then
   one ``update`` per later frame — KCF at ``scale`` 0.5 (the default) and 1.0, CSRT at 0.5,
   MOSSE at 1.0 (at 0.5 its peak-to-sidelobe test rejects the simulated walker, see
-  :mod:`pomona.follow.rgbd.tracker`); with the mean IoU with the true box;
+  :mod:`pomona.follow.rgbd.tracker`); with the mean IoU with the true box. KCF at 0.5 runs
+  a second time started on ``refine_box`` of that box, which is what the follower's tracker
+  holds after frame 0 (an update's cost depends on the box's size, and not monotonically:
+  OpenCV's KCF transforms a window of ~2.5× the box with DFTs of whatever size that is);
 * on the worker's true box: ``target_depth`` (elliptical mask), ``refine_box`` and
   ``occluded_share``;
 * ``pseudo_laser`` and then ``depth_obstacles`` on its scan (corridor + DBSCAN alone);
@@ -192,12 +195,13 @@ def per_call(fn: Callable, items: list, repeats: int) -> list[float]:
     return out
 
 
-def bench_tracker(frames: list[Cached], kind: str, scale: float, repeats: int) -> tuple[list[float], float]:
-    """Update times over the sequence (started on frame 0's true box) and the mean IoU with the true box."""
+def bench_tracker(frames: list[Cached], kind: str, scale: float, repeats: int,
+                  start: Box) -> tuple[list[float], float]:
+    """Update times over the sequence (started on ``start`` in frame 0) and the mean IoU with the true box."""
     times, ious = [], []
     for _ in range(repeats):
         tr = make_tracker(TrackerConfig(kind=kind, scale=scale))
-        tr.init(frames[0].rgb, target_box(frames[0]))
+        tr.init(frames[0].rgb, start)
         for f in frames[1:]:
             c = time.perf_counter()
             res = tr.update(f.rgb)
@@ -262,16 +266,23 @@ def stage_times(frames: list[Cached], model, cfg, repeats: int, gallery: Gallery
     out: dict[str, list[float]] = {}
     extra: dict[str, str] = {}
     out["RgbdFrame construction"] = per_call(lambda f: RgbdFrame(f.stamp_ns, f.rgb, f.depth), frames, repeats)
-    for kind, scale in TRACKERS:
-        t, iou = bench_tracker(frames, kind, scale, repeats)
-        name = f"tracker {kind} update, scale {scale:g}"
+    true0 = target_box(frames[0])
+    refined0 = refine_box(frames[0].depth, true0, target_depth(frames[0].depth, true0, cfg.depth).depth, model,
+                          cfg.refine, cfg.depth)
+    runs = [(kind, scale, true0, "") for kind, scale in TRACKERS]
+    if refined0 is not None:  # what the lock hands the tracker after frame 0 (RgbdLock._refine re-initialises it)
+        runs.append(("kcf", 0.5, refined0, ", started on the refined box"))
+    for kind, scale, start, label in runs:
+        t, iou = bench_tracker(frames, kind, scale, repeats, start)
+        name = f"tracker {kind} update, scale {scale:g}{label}"
         out[name] = t
-        extra[name] = f"mean IoU {iou:.2f}"
+        extra[name] = f"mean IoU {iou:.2f} with the true box; start box {start.w:.0f}×{start.h:.0f} px"
     boxed = [(f, target_box(f)) for f in frames if target_box(f) is not None]
     out["target depth (elliptical mask)"] = per_call(lambda fb: target_depth(fb[0].depth, fb[1], cfg.depth), boxed,
                                                      repeats)
     zs = [(f, b, target_depth(f.depth, b, cfg.depth).depth) for f, b in boxed]
-    out["refine_box"] = per_call(lambda x: refine_box(x[0].depth, x[1], x[2], model, cfg.refine, cfg.depth), zs, repeats)
+    out["refine_box"] = per_call(lambda x: refine_box(x[0].depth, x[1], x[2], model, cfg.refine, cfg.depth), zs,
+                                 repeats)
     out["occluded_share"] = per_call(lambda x: occluded_share(x[0].depth, x[1], x[2], cfg.refine, cfg.depth), zs,
                                      repeats)
     out["pseudo_laser"] = per_call(lambda f: pseudo_laser(f.depth, model, cfg.pseudo_laser), frames, repeats)

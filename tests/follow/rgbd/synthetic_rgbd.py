@@ -146,3 +146,101 @@ def front_point(camera: CameraModel, box: Box, x_front: float) -> np.ndarray:
 def grow(box: Box, left: float, top: float, right: float, bottom: float) -> Box:
     """``box`` with its edges moved outwards by the given pixels (negative: inwards)."""
     return Box.from_corners(box.x - left, box.y - top, box.x + box.w + right, box.y + box.h + bottom)
+
+
+# ---------------------------------------------------------------- fake parts for the lock and follower tests
+
+class ScriptedTracker:
+    """A visual tracker whose answer the test sets: ``box`` / ``score`` (``init`` puts ``box`` on its box)."""
+
+    def __init__(self) -> None:
+        self.box: Box | None = None
+        self.score = 1.0
+        self.inits: list[Box] = []
+        self.resets = 0
+
+    def init(self, rgb, box: Box) -> None:
+        """Start on ``box`` (recorded)."""
+        self.box, self.score = box, 1.0
+        self.inits.append(box)
+
+    def update(self, rgb):
+        """The scripted box and score."""
+        from pomona.follow.rgbd.tracker import TrackResult
+
+        return TrackResult(self.box, self.score)
+
+    def reset(self) -> None:
+        """Counted."""
+        self.resets += 1
+
+
+class FakeDetector:
+    """A person detector returning the boxes the test sets."""
+
+    def __init__(self, boxes=()) -> None:
+        self.boxes = list(boxes)
+
+    def detect(self, rgb, depth=None):
+        """``[PersonBox(box, 0.9)]`` for each set box."""
+        from pomona.follow.rgbd.detector import PersonBox
+
+        return [PersonBox(b, 0.9) for b in self.boxes]
+
+
+class FakeEmbedder:
+    """A constant unit embedding (the appearance is the fake verifier's business)."""
+
+    dim = 4
+
+    def embed(self, rgb, depth, box) -> np.ndarray:
+        """``[1, 0, 0, 0]``."""
+        return np.array([1.0, 0.0, 0.0, 0.0], np.float32)
+
+    def describe(self) -> dict:
+        """Name only."""
+        return {"name": "fake"}
+
+
+class FakeKeypoints:
+    """A keypoint check that passes (or fails) every box."""
+
+    def __init__(self, ok: bool = True) -> None:
+        self.ok = ok
+
+    def check(self, rgb, depth, box):
+        """The set verdict."""
+        from pomona.follow.rgbd.keypoints import KeypointVerdict
+
+        return KeypointVerdict(self.ok, "fake")
+
+
+class FakeVerifier:
+    """A verifier whose readiness and verdict the test sets (``accept``: a bool or a callable of the call count);
+    it records what it learned and was asked."""
+
+    def __init__(self, ready: bool = True, accept=True) -> None:
+        self.is_ready, self.accept = ready, accept
+        self.learned: list[np.ndarray] = []
+        self.calls: list[tuple[int, float]] = []  # (number of samples, factor)
+        self.resets = 0
+
+    def learn(self, signature) -> None:
+        """Recorded."""
+        self.learned.append(np.asarray(signature))
+
+    def ready(self) -> bool:
+        """As set."""
+        return self.is_ready
+
+    def verify(self, signatures, factor: float = 1.0):
+        """As set; distance 0.05 when accepted, 0.5 when not."""
+        from pomona.follow.verify import Verdict
+
+        self.calls.append((len(signatures), float(factor)))
+        ok = self.accept(len(self.calls)) if callable(self.accept) else bool(self.accept)
+        return Verdict(ok, 0.05 if ok else 0.5)
+
+    def reset(self) -> None:
+        """Counted (a new target)."""
+        self.resets += 1

@@ -79,7 +79,7 @@ cameras:
     fovy_deg: 58.0
     rate_hz: 15.0
     xyz: [0.62, 0.0, 1.0]
-    rpy_deg: [0.0, 0.0, 0.0]
+    rpy_deg: [0.0, 3.0, 0.0]       # pitched 3° down: head (1.8 m) and feet both in view from ≈ 1.8 m (keypoint check)
     depth_max: 10.0
     noise: {}                   # pomona.sim.depth_noise defaults: σ = 0.0042·z², 1 mm, edge band, holes in bright light
 lighting: medium                # seed 001 Table 3: orchard main road, medium illumination

@@ -10,8 +10,8 @@ pseudo_laser.min_points         20            seed 001 §2.2.2: points per obsta
 follow.obstacles.distance       1.0 m         seed 001 §2.2.2: emergency stop
 follow.supervisor.*             1.0 / 1.5 m   seed 001 §3.2.3: stop / rotate distances
 reid.samples                    3             seed 001 §2.2.3 samples the appearance (count ours)
-lock.jump_distance              0.6 m         seed 001 §2.3.1 "sudden changes" trigger (value ours)
-tracker.kind                    kcf           seed 001 uses DiMP (no weights here); KCF ≈ 10 ms
+lock.jump_distance              0.3 m         seed 001 §2.3.1 "sudden changes" trigger (value ours)
+tracker.kind                    kcf           seed 001 uses DiMP (no weights here); KCF at ½ ≈ 8 ms
 ==============================  ============  =============================================
 
 On this path ``follow.front_offset`` is measured from ``base_link``'s origin to the

@@ -71,4 +71,4 @@ def build_parts(cfg: RgbdFollowConfig, *, camera=None, tracker=None, detector=No
         keypoints = make_keypoints(cfg)
     if verifier is None and cfg.reid.enabled:
         verifier = ReidVerifier(cfg.reid, gallery, target_person, embedder)
-    return Parts(tracker or None, detector or None, embedder, keypoints, verifier)
+    return Parts(tracker or None, detector or None, embedder, keypoints or None, verifier)

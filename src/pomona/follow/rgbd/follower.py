@@ -65,6 +65,8 @@ class RgbdFollower:
         self.command = STOPPED
         self._last_stamp: int | None = None
         self._last_cmd_ns: int | None = None
+        self._coast: tuple | None = None  # (stamp, target_xy, distance, position, fixed) of the last located frame
+        self._clock_events: list[str] = []
         self.timing = 0.0
 
     @property
@@ -88,8 +90,9 @@ class RgbdFollower:
         if last is not None:
             step = (frame.stamp_ns - last) * 1e-9
             if step < 0 or step > self.config.follow.supervisor.max_clock_step_s:
-                self.lock.reset_all()
+                self._clock_events = self.lock.clock_reset(frame.stamp_ns)
                 self.path.clear()
+                self._coast = None
                 return f"frame clock jumped by {step:+.3f} s"
         if frame.valid_depth_fraction == 0.0:
             return "the depth image has no valid pixel (blinded or disconnected depth sensor)"
@@ -100,9 +103,10 @@ class RgbdFollower:
         t0 = time.perf_counter()
         cfg = self.config.follow
         pose = np.zeros(3) if base_pose is None else np.asarray(base_pose, float)
+        self._clock_events = []
         problem = self._input_problem(frame)
         if problem:
-            st = RgbdLockStatus(self.lock.status, events=[problem])
+            st = RgbdLockStatus(self.lock.status, events=[problem] + self._clock_events)
         else:
             st = self.lock.update(frame, pose)
         target_xy = dist = None
@@ -113,6 +117,14 @@ class RgbdFollower:
             dist = rng + cfg.target.centre_offset - cfg.front_offset
             if st.status == "locked":
                 self.path.add(st.position_fixed)
+                self._coast = (frame.stamp_ns, target_xy, dist, st.position, st.position_fixed)
+        elif st.status == "locked" and self._coast is not None and \
+                (frame.stamp_ns - self._coast[0]) * 1e-9 <= self.config.lock.lost_after_s:
+            # locked but no valid depth this frame (holes in strong light): coast on the last position until the
+            # lock's own timeout declares the target lost, rather than flicker to idle
+            _, target_xy, dist, position, fixed = self._coast
+            st = RgbdLockStatus(st.status, st.box, position, fixed, st.velocity, st.depth, st.score, st.trigger,
+                                st.events)
         scan = pseudo_laser(frame.depth, self.camera, self.config.pseudo_laser)
         obstacles = depth_obstacles(frame.depth, self.camera, cfg, self.config.pseudo_laser, target_xy, scan=scan)
         if not problem and obstacles.invalid_fraction > cfg.supervisor.max_invalid_fraction:

@@ -57,11 +57,12 @@ class RefineConfig(ConfigModel):
                               "stands on the ground: its box is extended down to the ground line (m)")
     occlusion_margin: float = Field(0.2, gt=0, description="mask pixels this much nearer than the target are an occluder (m)")
     depth_smoothing_s: float = Field(0.4, gt=0, description="time constant of the target's reference depth (s)")
-    max_share: float = Field(0.25, gt=0, le=1, description="occluder pixels above this share of the mask → re-identify")
+    max_share: float = Field(0.25, gt=0, le=1, description="occluder pixels above this share of the mask → the target "
+                             "is lost until the detector and ReID find it again")
 
 
 def _ray_z(camera: CameraModel, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
-    """``(R, C)`` base_link z of the pixels' rays at unit optical depth (:meth:`CameraModel.rays_base`'s z, separable)."""
+    """``(R, C)`` base_link z of the pixels' rays at unit optical depth (``CameraModel.rays_base``'s z; separable)."""
     c, R = camera.config, camera.R
     return (R[2, 0] * (cols - c.cx) / c.fx)[None, :] + (R[2, 1] * (rows - c.cy) / c.fy + R[2, 2])[:, None]
 
