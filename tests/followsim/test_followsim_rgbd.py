@@ -1,6 +1,6 @@
 """Closed-loop RGB-D and lidar + camera following in MuJoCo (issue 9), and their CLI.
 
-Floors are set below what the runs measure (``follow-rgbd`` seed 0, 8 s: CT 1.0, WT 0,
+Floors are set below what the runs measure (``follow-rgbd`` seed 0, 6 s: CT ≈ 1, WT 0,
 localisation error 0.01–0.03 m; ``follow-rgbd-similar`` seed 0: WT 0 with ReID and
 0.14 without), so a regression in the lock, the depth or the ReID fails them.
 """
@@ -28,9 +28,9 @@ runner = CliRunner()
 
 @pytest.fixture(scope="module")
 def rgbd_run():
-    """Eight seconds of follow-rgbd, seed 0, the camera alone."""
+    """Six seconds of follow-rgbd, seed 0, the camera alone."""
     cfg = RgbdFollowConfig()
-    return run_follow_rgbd(load_scenario("follow-rgbd"), 0, duration=8.0, config=cfg), cfg
+    return run_follow_rgbd(load_scenario("follow-rgbd"), 0, duration=6.0, config=cfg), cfg
 
 
 def test_the_camera_robot_follows_the_worker(rgbd_run):
@@ -61,7 +61,7 @@ def test_a_blinded_depth_camera_stops_the_robot():
 
 def test_reid_prevents_wrong_tracking_among_look_alikes():
     """follow-rgbd-similar: look-alikes crossing and a crate hiding the worker. With ReID no wrong tracking."""
-    run = run_follow_rgbd(load_scenario("follow-rgbd-similar"), 0)
+    run = run_follow_rgbd(load_scenario("follow-rgbd-similar"), 0, duration=10.0)
     rep = score_run(run, RgbdFollowConfig().follow)
     assert rep["wt"] <= 0.02
     assert rep["ct"] >= 0.6

@@ -110,12 +110,17 @@ def _check_depth(depth) -> np.ndarray:
     return d
 
 
-def target_depth(depth, box: Box, cfg: TargetDepthConfig | None = None) -> DepthEstimate:
+def target_depth(depth, box: Box, cfg: TargetDepthConfig | None = None, expected: float | None = None,
+                 gate: float = 0.5, min_share: float = 0.3) -> DepthEstimate:
     """The median valid depth in the elliptical mask of ``box`` (seed 001 §2.2.1, eqs. (1)–(3)).
 
     ``depth``: ``(H, W)`` float metres, 0 = missing (:class:`~pomona.follow.rgbd.frame.RgbdFrame`).
     Failures come back as ``ok = False`` with a reason (see the module docstring); only a malformed
     image (not 2-D, not float) raises :class:`InputError`.
+
+    ``expected`` (ours, for tracking): the depth the target should have. The median is then taken over the mask
+    pixels within ``gate`` of it when at least ``min_share`` of the valid ones are — the background seen between
+    a walker's legs or beside a thin body no longer drags the median away — and over all of them otherwise (eq. 3).
     """
     cfg = cfg or TargetDepthConfig()
     d = _check_depth(depth)
@@ -137,6 +142,10 @@ def target_depth(depth, box: Box, cfg: TargetDepthConfig | None = None) -> Depth
         return DepthEstimate(float("nan"), n_mask, n_valid, False,
                              f"{n_valid} of {n_mask} mask pixels have depth in [{cfg.min_depth:g}, {cfg.max_depth:g}] m "
                              f"(need {cfg.min_valid})")
+    if expected is not None and np.isfinite(expected):
+        near = vals[np.abs(vals - expected) <= gate]
+        if near.size >= max(cfg.min_valid, min_share * n_valid):
+            return DepthEstimate(float(np.median(near)), n_mask, n_valid, True)
     return DepthEstimate(float(np.median(vals)), n_mask, n_valid, True)
 
 

@@ -176,9 +176,10 @@ class RgbdLock:
             return self._reacquire(frame, base_pose, events)
         return self._track(frame, base_pose, events)
 
-    def _observe(self, frame: RgbdFrame, box: Box, base_pose: np.ndarray):
-        """Depth and position of ``box``: ``(estimate, p_base or None, p_fixed or None)``."""
-        est = target_depth(frame.depth, box, self.cfg.depth)
+    def _observe(self, frame: RgbdFrame, box: Box, base_pose: np.ndarray, expected: float | None = None):
+        """Depth and position of ``box``: ``(estimate, p_base or None, p_fixed or None)``; ``expected``: the
+        target's recent depth, which gates the mask's pixels (:func:`~pomona.follow.rgbd.depth.target_depth`)."""
+        est = target_depth(frame.depth, box, self.cfg.depth, expected)
         if not est.ok:
             return est, None, None
         p = target_position(self.camera, box, est)
@@ -208,7 +209,7 @@ class RgbdLock:
         if box is None or score < self.cfg.tracker.min_score:
             why = "the tracker lost the target" if box is None else f"tracker score {score:.2f} < {self.cfg.tracker.min_score:g}"
             return self._lose(frame, events, f"disappearance: {why}", score)
-        est, p, pf = self._observe(frame, box, base_pose)
+        est, p, pf = self._observe(frame, box, base_pose, self._last_depth)
         if pf is None:
             since = self._last_ns if self._last_ns is not None else self._started_ns
             if since is not None and (stamp - since) * 1e-9 > lc.lost_after_s:
