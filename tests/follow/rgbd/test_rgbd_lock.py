@@ -243,6 +243,24 @@ def test_without_reid_the_position_slides_onto_the_occluder():
     assert abs(xs[0] - 4.35) < 0.05 and abs(xs[-1] - 2.45) < 0.05
 
 
+@pytest.mark.parametrize("speed", [0.5, 1.0, 1.6])
+def test_closing_in_on_the_worker_is_not_an_occlusion(speed):
+    """The robot closes in on a standing worker (or the worker walks back) at up to 1.6 m/s: the target's own
+    pixels get nearer every frame, which a lagging reference depth would take for an occluder (review finding:
+    an 0.4 s average lost the lock within 3–21 frames). The predicted depth keeps it locked all the way."""
+    lock, tr, _ = make(config())
+    x0 = 5.0
+    f, labels = frame(person(x0, 0.0))
+    lock.start(f, true_box(labels, 1))
+    for k in range(1, 30):
+        x = x0 - speed * k / 15
+        f, labels = frame(person(x, 0.0), k * DT)
+        tr.box = true_box(labels, 1)
+        st = lock.update(f, POSE)
+        assert st.status == "locked", (k, st.events)
+        assert abs(st.position[0] - (x - 0.15)) < 0.05  # the front face
+
+
 # ---------------------------------------------------------------- re-acquisition
 
 def lose(lock, tr, solids):

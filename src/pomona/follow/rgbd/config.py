@@ -55,10 +55,13 @@ class RgbdLockConfig(ConfigModel):
     lost_after_s: float = Field(0.5, ge=0, description="no valid depth for the tracked box this long → lost (s)")
     learn_every: int = Field(3, ge=1, description="online ReID: learn the target's appearance every n-th frame while locked")
     max_verify_s: float = Field(2.0, gt=0, description="no view passing the keypoint check within this → lost (s)")
-    reacquire_radius: float = Field(1.5, gt=0, description="tracker alone (reid off): after a loss, the detector's box "
-                                    "nearest the predicted target within this is taken (m)")
-    near_factor: float = Field(2.0, ge=1, description="a candidate where the target should be is accepted up to this × "
+    reacquire_radius: float = Field(1.5, gt=0, description="without an appearance model (reid off, or none learned "
+                                    "yet): after a loss, the detector's box nearest the predicted target within this is taken (m)")
+    near_factor: float = Field(1.5, ge=1, description="a candidate where the target should be is accepted up to this × "
                                "the verifier's distance limit (ReID distance = 1 − cosine)")
+    min_candidate_px: int = Field(16, ge=1, description="detector boxes narrower or lower than this are not candidates (px)")
+    blind_relock_s: float = Field(3.0, gt=0, description="ReID on but no appearance model yet: a person where the target "
+                                  "should be is relocked only within this long of the loss (s)")
     search_radius: float = Field(0.8, gt=0, description="'where the target should be': within this of its prediction (m) ...")
     search_growth: float = Field(0.5, ge=0, description="... plus this many m per second since it was last seen")
     search_max: float = Field(2.5, gt=0, description="cap on that radius (m)")

@@ -111,13 +111,25 @@ class RgbdLock:
         self._streak: list[tuple[Box, np.ndarray]] = []
         self._pending_box: Box | None = None
         self._started_ns: int | None = None  # first frame after start(): the no-depth timeout runs from here
-        self._last_depth = float("nan")
+        self._last_depth, self._depth_ns, self._depth_rate = float("nan"), None, 0.0
+        self._init_error = ""
 
     def _forget_appearance(self) -> None:
         """A new target: the verifier's online model starts afresh (a gallery is kept; as the lidar lock)."""
         reset = getattr(self.verifier, "reset", None)
         if reset is not None:
             reset()
+
+    def _init_tracker(self, rgb: np.ndarray, box: Box) -> bool:
+        """Start the tracker on ``box``; False (and the tracker reset) when it refuses the box (too small, at the
+        edge: OpenCV's trackers assert on such ROIs) — the caller treats that as no candidate."""
+        try:
+            self.tracker.init(rgb, box)
+        except Exception as exc:  # cv2.error or InputError from the wrapper: never a crash mid-run
+            self.tracker.reset()
+            self._init_error = f"{type(exc).__name__}: {exc}"
+            return False
+        return True
 
     def _check_frame(self, frame: RgbdFrame) -> None:
         if frame.shape != (self.camera.height, self.camera.width):
@@ -209,7 +221,8 @@ class RgbdLock:
         if box is None or score < self.cfg.tracker.min_score:
             why = "the tracker lost the target" if box is None else f"tracker score {score:.2f} < {self.cfg.tracker.min_score:g}"
             return self._lose(frame, events, f"disappearance: {why}", score)
-        est, p, pf = self._observe(frame, box, base_pose, self._last_depth)
+        expected = self.expected_depth(frame.stamp_ns)
+        est, p, pf = self._observe(frame, box, base_pose, expected)
         if pf is None:
             since = self._last_ns if self._last_ns is not None else self._started_ns
             if since is not None and (stamp - since) * 1e-9 > lc.lost_after_s:
@@ -219,7 +232,7 @@ class RgbdLock:
             return self._verify(frame, box, est, p, pf, score, events)
         pred = self.predicted(stamp)
         jump = float(np.hypot(*(pf - pred))) if pred is not None else 0.0
-        hidden = occluded_share(frame.depth, box, self._last_depth, self.cfg.refine, self.cfg.depth)
+        hidden = occluded_share(frame.depth, box, expected, self.cfg.refine, self.cfg.depth)
         if self.cfg.reid.enabled and hidden > self.cfg.refine.max_share:
             # something passes in front: the box's depth and appearance are about to be the occluder's, so the
             # target counts as gone (the robot stops) until the detector and ReID find it again
@@ -230,7 +243,7 @@ class RgbdLock:
             events.append(f"sudden jump: the target moved {jump:.2f} m from where it was going; re-identifying")
             return self._verify(frame, box, est, p, pf, score, events, trigger="jump")
         box = self._refine(frame, box, est)
-        self._smooth_depth(est.depth, stamp)
+        self._update_depth(est.depth, stamp)
         self._accept_position(stamp, pf)
         if self.cfg.reid.enabled and self.verifier is not None and self._frames % lc.learn_every == 0:
             emb = self._embed_checked(frame, box)
@@ -238,14 +251,24 @@ class RgbdLock:
                 self.verifier.learn(emb)
         return self._status(box, est, p, pf, score, events=events)
 
-    def _smooth_depth(self, z: float, stamp_ns: int) -> None:
-        """The target's reference depth for the occlusion trigger: an exponential average of its masked depth."""
-        if not np.isfinite(self._last_depth) or self._last_ns is None:
-            self._last_depth = z
-            return
-        dt = max((stamp_ns - self._last_ns) * 1e-9, 0.0)
-        a = min(dt / self.cfg.refine.depth_smoothing_s, 1.0)
-        self._last_depth = (1 - a) * self._last_depth + a * z
+    def _update_depth(self, z: float, stamp_ns: int) -> None:
+        """Keep the target's last masked depth and its rate of change (smoothed over ``depth_smoothing_s``)."""
+        if np.isfinite(self._last_depth) and self._depth_ns is not None:
+            dt = (stamp_ns - self._depth_ns) * 1e-9
+            if dt > 1e-3:
+                a = min(dt / self.cfg.refine.depth_smoothing_s, 1.0)
+                self._depth_rate = (1 - a) * self._depth_rate + a * (z - self._last_depth) / dt
+        else:
+            self._depth_rate = 0.0
+        self._last_depth, self._depth_ns = float(z), stamp_ns
+
+    def expected_depth(self, stamp_ns: int) -> float:
+        """The target's depth predicted for ``stamp_ns`` (NaN: none yet): the last one moved on by its rate, so a
+        worker the robot closes in on is not taken for an occluder (at most 0.5 s ahead)."""
+        if not np.isfinite(self._last_depth) or self._depth_ns is None:
+            return float("nan")
+        dt = min(max((stamp_ns - self._depth_ns) * 1e-9, 0.0), 0.5)
+        return self._last_depth + self._depth_rate * dt
 
     def _refine(self, frame: RgbdFrame, box: Box, est: DepthEstimate) -> Box:
         """The box fitted to the person's depth silhouette; the tracker restarts on it when they differ."""
@@ -256,7 +279,9 @@ class RgbdLock:
         if fit is None:
             return box
         if fit.iou(box) < rc.reinit_iou:  # KCF and MOSSE keep the first box's size: give them the body's
-            self.tracker.init(frame.rgb, fit)
+            if not self._init_tracker(frame.rgb, fit):
+                self._init_tracker(frame.rgb, box)  # keep tracking the tracker's own box
+                return box
         return fit
 
     def _embed_checked(self, frame: RgbdFrame, box: Box) -> np.ndarray | None:
@@ -281,7 +306,8 @@ class RgbdLock:
             if verdict.accepted:
                 self.status = "locked"
                 self._last, self._last_ns = None, None
-                self._last_depth = est.depth
+                self._last_depth, self._depth_ns, self._depth_rate = float("nan"), None, 0.0
+                self._update_depth(est.depth, frame.stamp_ns)
                 self._accept_position(frame.stamp_ns, pf)
                 events.append(f"re-identified: it is the target (distance {verdict.distance:.3f})")
                 return self._status(box, est, p, pf, score, trigger, events)
@@ -306,7 +332,7 @@ class RgbdLock:
         out = []
         for det in self.detector.detect(frame.rgb, frame.depth):
             box = det.box.clip(frame.shape[1], frame.shape[0])
-            if box is None:
+            if box is None or min(box.w, box.h) < self.cfg.lock.min_candidate_px:
                 continue
             est, p, pf = self._observe(frame, box, base_pose)
             if pf is not None:
@@ -335,9 +361,10 @@ class RgbdLock:
         if best is None:
             return self._status(None, None, None, None, 0.0, events=events)
         _, box, p, pf = best
-        self.tracker.init(frame.rgb, box)
+        if not self._init_tracker(frame.rgb, box):
+            return self._status(None, None, None, None, 0.0, events=events)
         self._forget_appearance()
-        self._last_depth = float("nan")
+        self._last_depth, self._depth_ns, self._depth_rate = float("nan"), None, 0.0
         self.status = "locked"
         self._accept_position(frame.stamp_ns, pf)
         events.append(f"locked on the person {np.hypot(p[0], p[1]):.2f} m ahead")
@@ -364,6 +391,9 @@ class RgbdLock:
             pred = self.predicted(frame.stamp_ns)
             if pred is None and not blind:  # nothing to tell the target by (no appearance, no position): wait
                 return self._status(None, None, None, None, 0.0, events=events)
+            if not blind and self._last_ns is not None and \
+                    (frame.stamp_ns - self._last_ns) * 1e-9 > self.cfg.lock.blind_relock_s:
+                return self._status(None, None, None, None, 0.0, events=events)  # position says nothing any more
             if cands:  # the box nearest where the target should be, whoever it is
                 key = (lambda c: float(np.hypot(*(c[2] - pred)))) if pred is not None else (lambda c: float(np.hypot(*c[1][:2])))
                 box, p, pf = min(cands, key=key)
@@ -396,11 +426,14 @@ class RgbdLock:
                 return self._status(None, None, None, None, 0.0, events=events)
             pick = (box, p, pf)
         box, p, pf = pick
-        self.tracker.init(frame.rgb, box)
+        if not self._init_tracker(frame.rgb, box):
+            self._streak = []
+            return self._status(None, None, None, None, 0.0, events=events)
         self.status = "locked"
         self._streak = []
-        self._last_depth = float("nan")
+        self._last_depth, self._depth_ns, self._depth_rate = float("nan"), None, 0.0
         self._last, self._last_ns = None, None
+        self._vel = np.zeros(2)  # the old target's velocity says nothing about the person found again
         self._accept_position(frame.stamp_ns, pf)
         if not self.cfg.reid.enabled:
             events.append("relocked on the nearest person (no re-identification)")
