@@ -168,3 +168,37 @@ def test_an_all_zero_depth_frame_is_a_failsafe_then_recovers():
     # three good frames in a row (recover_scans) before moving again
     after = drive(fol, solids, 3, k0=9)
     assert [o.step.state for o in after] == [State.FAILSAFE, State.FAILSAFE, State.FOLLOW]
+
+
+def test_lost_depth_on_the_path_ahead_is_a_failsafe_not_free_space():
+    """A crate 0.8 m ahead whose depth is lost (strong sun, or nearer than the sensor's minimum range) with the
+    background behind it still measured: every pseudo-laser column has depth, so the column count sees nothing
+    wrong — the blind share of the corridor's view must stop the robot (review finding: it drove on at 0.7 m/s)."""
+    fol, tr = make()
+    worker = person(3.5, 0.0) + wall(6.0, -8.0, 8.0, height=4.0, label=80)  # a hedge behind: every column measured
+    start(fol, worker)
+    drive(fol, worker, 5)
+    crate = wall(0.6 + 0.8, -0.5, 0.5, height=0.9, label=90)  # its face 0.8 m ahead of the front edge (x = 0.6)
+    f, labels = frame(worker + crate)
+    depth = f.depth.copy()
+    depth[labels == 90] = 0.0  # the crate's depth is lost
+    steps = drive(fol, worker + crate, 3, k0=5, depth=depth)
+    assert all(s.step.state is State.FAILSAFE for s in steps)
+    assert "view of the path ahead has no depth" in fol.supervisor.reason
+    assert all(s.step.command.is_zero for s in steps)
+    assert steps[-1].step.obstacles.invalid_fraction > 0.5
+
+
+def test_a_frame_that_raises_leaves_the_command_at_zero():
+    """Bad input mid-run (a frame of the wrong size): a clear InputError, and the robot is not left moving."""
+    from pomona.errors import InputError
+
+    fol, tr = make()
+    worker = person(3.5, 0.0)
+    start(fol, worker)
+    steps = drive(fol, worker, 8)
+    assert steps[-1].step.command.v > 0
+    small = RgbdFrame(9 * DT, np.zeros((240, 320, 3), np.uint8), np.ones((240, 320), np.float32))
+    with pytest.raises(InputError):
+        fol.on_frame(small, POSE, 9 * DT + LATENCY)
+    assert fol.command.is_zero and fol.tick(9 * DT + LATENCY + 1).is_zero

@@ -138,13 +138,15 @@ def test_no_depth_for_lost_after_s_is_a_disappearance_even_right_after_start():
 @pytest.mark.parametrize("accept, final", [(True, "locked"), (False, "lost")])
 def test_a_jump_is_verified_then_accepted_or_rejected(accept, final):
     lock, tr, ver = make()
-    ver.accept = accept
     solids = scene((3.5, 0.0), (3.5, -1.0, 2, WHITE, KHAKI))
     f, labels = frame(solids)
     lock.start(f, true_box(labels, 1))
     run(lock, tr, solids, 4, 0)
     n_learned = len(ver.learned)
-    assert n_learned == 1  # frame 3 (learn_every 3)
+    assert n_learned == 1  # frame 3 (learn_every 3), after its appearance check
+    assert ver.calls == [(1, 2.0)]  # the drift check before learning: one embedding, leniently
+    ver.calls.clear()
+    ver.accept = accept
     out = run(lock, tr, solids, 3, 4 * DT, box_of=lambda lab: true_box(lab, 2))  # the box jumps 1 m onto the other
     assert [s.status for s in out] == ["verifying", "verifying", final]
     assert out[0].trigger == "jump" and any("sudden jump" in e for e in out[0].events)
@@ -261,6 +263,24 @@ def test_closing_in_on_the_worker_is_not_an_occlusion(speed):
         assert abs(st.position[0] - (x - 0.15)) < 0.05  # the front face
 
 
+def test_a_box_that_stops_looking_like_the_target_is_re_identified():
+    """The tracker slides onto something at the target's depth (a crate pushed in right in front of the worker,
+    follow-rgbd-similar at 6.9 s): no jump, no occlusion. The appearance check on the learning frames (every
+    ``learn_every``) fails ``drift_checks`` times in a row → verifying, trigger "drift"; nothing is learned from
+    the failing boxes."""
+    lock, tr, ver = make()
+    solids = person(3.5, 0.0)
+    f, labels = frame(solids)
+    lock.start(f, true_box(labels, 1))
+    run(lock, tr, solids, 6, 0)  # checks at frames 3 and 6 pass: two embeddings learned
+    assert len(ver.learned) == 2
+    ver.accept = False
+    out = run(lock, tr, solids, 6, 6 * DT)  # checks at frames 9 and 12 fail
+    assert [s.status for s in out] == ["locked"] * 5 + ["verifying"]
+    assert out[-1].trigger == "drift" and any("no longer looks like the target" in e for e in out[-1].events)
+    assert len(ver.learned) == 2
+
+
 # ---------------------------------------------------------------- re-acquisition
 
 def lose(lock, tr, solids):
@@ -278,6 +298,7 @@ def test_reacquisition_needs_samples_accepted_frames_in_a_row_at_one_place():
     f, labels = frame(solids)
     box_a, box_b = true_box(labels, 1), true_box(labels, 2)
     lose(lock, tr, solids)
+    ver.calls.clear()  # (the drift checks while it was locked)
     det.boxes = [box_a]
     out = run(lock, tr, solids, 3, 4 * DT)
     assert [s.status for s in out] == ["lost", "lost", "locked"]
@@ -287,14 +308,16 @@ def test_reacquisition_needs_samples_accepted_frames_in_a_row_at_one_place():
 
     # a rejection in between restarts the count
     lock, tr, ver = make(detector=det)
-    ver.accept = lambda n: n != 2
     lose(lock, tr, solids)
+    ver.calls.clear()
+    ver.accept = lambda n: n != 2
     out = run(lock, tr, solids, 5, 4 * DT)
     assert [s.status for s in out] == ["lost"] * 4 + ["locked"]
 
     # so does a candidate at another place: A, A, then B (1.2 m away, not near the prediction) three times
     lock, tr, ver = make(detector=det)
     lose(lock, tr, solids)
+    ver.calls.clear()
     seq = [[box_a], [box_a], [box_b], [box_b], [box_b]]
     out = []
     for k, boxes in enumerate(seq):
@@ -410,6 +433,7 @@ def test_clock_reset_loses_the_target_but_keeps_where_and_who():
     run(lock, tr, solids, 3, 0)
     assert lock.clock_reset(10 ** 9) == ["target lost (frame clock jump)"]
     assert lock.status == "lost" and ver.resets == 1  # only start's reset
+    ver.calls.clear()
     det.boxes = [true_box(labels, 1)]
     out = run(lock, tr, solids, 3, 10 ** 9 + DT)
     assert [s.status for s in out] == ["lost", "lost", "locked"]

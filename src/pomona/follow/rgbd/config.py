@@ -54,14 +54,20 @@ class RgbdLockConfig(ConfigModel):
                                  "predicted between frames → re-identification (m)")
     lost_after_s: float = Field(0.5, ge=0, description="no valid depth for the tracked box this long → lost (s)")
     learn_every: int = Field(3, ge=1, description="online ReID: learn the target's appearance every n-th frame while locked")
+    drift_checks: int = Field(2, ge=1, description="while locked, the box is checked against the target's appearance on "
+                              "every learning frame (leniently, near_factor); this many failures in a row → re-identify")
     max_verify_s: float = Field(2.0, gt=0, description="no view passing the keypoint check within this → lost (s)")
     reacquire_radius: float = Field(1.5, gt=0, description="without an appearance model (reid off, or none learned "
                                     "yet): after a loss, the detector's box nearest the predicted target within this is taken (m)")
-    near_factor: float = Field(1.5, ge=1, description="a candidate where the target should be is accepted up to this × "
-                               "the verifier's distance limit (ReID distance = 1 − cosine)")
+    near_factor: float = Field(2.0, ge=1, description="a candidate where the target should be is accepted up to this × "
+                               "the verifier's distance limit (ReID distance = 1 − cosine). HueSat measured in "
+                               "follow-rgbd-similar: the worker re-found at 4–7 m, 0.81–0.86 to what was learned at 2–3 m; "
+                               "the look-alikes' gallery views ≤ 0.62 to the worker's (1.5 lost the worker for good)")
     min_candidate_px: int = Field(16, ge=1, description="detector boxes narrower or lower than this are not candidates (px)")
     blind_relock_s: float = Field(3.0, gt=0, description="ReID on but no appearance model yet: a person where the target "
                                   "should be is relocked only within this long of the loss (s)")
+    in_front_margin: float = Field(0.4, ge=0, description="a candidate this much nearer the robot than the predicted "
+                                   "target is not 'where the target should be' (it is what hid it) (m)")
     search_radius: float = Field(0.8, gt=0, description="'where the target should be': within this of its prediction (m) ...")
     search_growth: float = Field(0.5, ge=0, description="... plus this many m per second since it was last seen")
     search_max: float = Field(2.5, gt=0, description="cap on that radius (m)")

@@ -21,6 +21,7 @@ stale (no frame for 200 ms), exactly as on the lidar path.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass
 
@@ -34,7 +35,7 @@ from pomona.follow.rgbd.config import RgbdFollowConfig
 from pomona.follow.rgbd.factory import build_parts
 from pomona.follow.rgbd.frame import RgbdFrame
 from pomona.follow.rgbd.lock import RgbdLock, RgbdLockStatus
-from pomona.follow.rgbd.pseudolaser import depth_obstacles, pseudo_laser
+from pomona.follow.rgbd.pseudolaser import corridor_blind_fraction, depth_obstacles, pseudo_laser
 from pomona.follow.states import STOPPED, Command, State
 from pomona.follow.supervisor import Situation, Supervisor
 
@@ -77,6 +78,8 @@ class RgbdFollower:
     def start(self, frame: RgbdFrame, box: Box) -> None:
         """Lock on the worker's box in ``frame`` (seed 001 annotates the first frame; or the lidar target's box)."""
         self.lock.start(frame, box)
+        self.path.clear()
+        self._coast = None
 
     def tick(self, now_ns: int) -> Command:
         """The command in force at ``now_ns`` (receive clock); zero once the frames are stale."""
@@ -99,7 +102,18 @@ class RgbdFollower:
         return ""
 
     def on_frame(self, frame: RgbdFrame, base_pose: np.ndarray | None, received_ns: int) -> RgbdStep:
-        """Process one frame: the new state and command (also returned by :meth:`tick` until the next frame)."""
+        """Process one frame: the new state and command (also returned by :meth:`tick` until the next frame).
+
+        ``base_pose``: ``base_link``'s (x, y, yaw) in a fixed frame (odometry); None only for a robot that does not
+        move. A frame that raises (bad input) leaves the command at zero, never at the last motion.
+        """
+        try:
+            return self._on_frame(frame, base_pose, received_ns)
+        except BaseException:
+            self.command = STOPPED
+            raise
+
+    def _on_frame(self, frame: RgbdFrame, base_pose: np.ndarray | None, received_ns: int) -> RgbdStep:
         t0 = time.perf_counter()
         cfg = self.config.follow
         pose = np.zeros(3) if base_pose is None else np.asarray(base_pose, float)
@@ -122,13 +136,23 @@ class RgbdFollower:
                 (frame.stamp_ns - self._coast[0]) * 1e-9 <= self.config.lock.lost_after_s:
             # locked but no valid depth this frame (holes in strong light): coast on the last position until the
             # lock's own timeout declares the target lost, rather than flicker to idle
-            _, target_xy, dist, position, fixed = self._coast
-            st = RgbdLockStatus(st.status, st.box, position, fixed, st.velocity, st.depth, st.score, st.trigger,
-                                st.events)
+            _, _, _, position, fixed = self._coast
+            c, sn = np.cos(pose[2]), np.sin(pose[2])  # the fixed-frame position seen from where the robot is now
+            dx, dy = fixed[0] - pose[0], fixed[1] - pose[1]
+            xy = np.array([c * dx + sn * dy, -sn * dx + c * dy])
+            rng = float(np.hypot(*xy))
+            target_xy = xy * (1.0 + cfg.target.centre_offset / max(rng, 1e-6))
+            dist = rng + cfg.target.centre_offset - cfg.front_offset
+            st = RgbdLockStatus(st.status, st.box, np.r_[xy, position[2]], fixed, st.velocity, st.depth, st.score,
+                                st.trigger, st.events)
         scan = pseudo_laser(frame.depth, self.camera, self.config.pseudo_laser)
         obstacles = depth_obstacles(frame.depth, self.camera, cfg, self.config.pseudo_laser, target_xy, scan=scan)
         if not problem and obstacles.invalid_fraction > cfg.supervisor.max_invalid_fraction:
             problem = f"{obstacles.invalid_fraction:.0%} of the pseudo-laser columns have no depth"
+        blind = corridor_blind_fraction(frame.depth, self.camera, cfg)
+        if not problem and blind > cfg.supervisor.max_invalid_fraction:
+            problem = f"{blind:.0%} of the camera's view of the path ahead has no depth"
+        obstacles = dataclasses.replace(obstacles, invalid_fraction=max(obstacles.invalid_fraction, blind))
         why = ""
         if obstacles.emergency:
             why = f"obstacle {obstacles.distances.min():.2f} m ahead ({int(obstacles.sizes.max())} pseudo-laser points)"
@@ -162,6 +186,20 @@ class RgbdFollower:
             cmd = pursuit_command(pose, self.path, st.position_fixed, speed, pc, others,
                                   cfg.half_width + cfg.obstacles.lateral_margin, cfg.front_offset + cfg.obstacles.distance)
             return rate_limit(cmd, self.command, dt, pc)
-        if state is State.ROTATE and target_xy is not None:
+        if state is State.ROTATE and target_xy is not None and self._may_turn(points, target_xy):
             return rotate_command(float(np.arctan2(target_xy[1], target_xy[0])), pc)
         return STOPPED
+
+    def _may_turn(self, points: np.ndarray, target_xy: np.ndarray) -> bool:
+        """Turning in place is safe as far as the camera sees: no pseudo-laser point but the target's within the
+        swept circle plus ``obstacles.rotate_clear`` (null: never turn). The camera sees nothing beside or behind
+        the robot — a lidar does (the fused follower)."""
+        oc = self.config.follow.obstacles
+        if oc.rotate_clear is None:
+            return False
+        if not points.shape[0]:
+            return True
+        far = np.hypot(points[:, 0] - target_xy[0], points[:, 1] - target_xy[1]) > oc.target_clearance
+        swept = float(np.hypot(self.config.follow.front_offset, self.config.follow.half_width))
+        near = np.hypot(points[far, 0], points[far, 1])
+        return bool(near.size == 0 or near.min() > swept + oc.rotate_clear)

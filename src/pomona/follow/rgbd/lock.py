@@ -113,6 +113,7 @@ class RgbdLock:
         self._started_ns: int | None = None  # first frame after start(): the no-depth timeout runs from here
         self._last_depth, self._depth_ns, self._depth_rate = float("nan"), None, 0.0
         self._init_error = ""
+        self._drift = 0  # appearance checks failed in a row while locked
 
     def _forget_appearance(self) -> None:
         """A new target: the verifier's online model starts afresh (a gallery is kept; as the lidar lock)."""
@@ -191,7 +192,9 @@ class RgbdLock:
     def _observe(self, frame: RgbdFrame, box: Box, base_pose: np.ndarray, expected: float | None = None):
         """Depth and position of ``box``: ``(estimate, p_base or None, p_fixed or None)``; ``expected``: the
         target's recent depth, which gates the mask's pixels (:func:`~pomona.follow.rgbd.depth.target_depth`)."""
-        est = target_depth(frame.depth, box, self.cfg.depth, expected)
+        # the gate is the occlusion margin: an occluder's nearer pixels never pull the median (they raise the
+        # occlusion share instead), nor does the background seen between the legs
+        est = target_depth(frame.depth, box, self.cfg.depth, expected, gate=self.cfg.refine.occlusion_margin + 0.05)
         if not est.ok:
             return est, None, None
         p = target_position(self.camera, box, est)
@@ -247,6 +250,20 @@ class RgbdLock:
         self._accept_position(stamp, pf)
         if self.cfg.reid.enabled and self.verifier is not None and self._frames % lc.learn_every == 0:
             emb = self._embed_checked(frame, box)
+            if emb is not None and self.verifier.ready():
+                # the box must still look like the target before it teaches the model (seed §2.2.3: no template
+                # contamination): a tracker that slid onto a crate or a passer-by without a jump shows here
+                if not self.verifier.verify([emb], lc.near_factor).accepted:
+                    self._drift += 1
+                    if self._drift >= lc.drift_checks:
+                        self._drift = 0
+                        self.status, self._samples, self._verify_since = "verifying", [], stamp
+                        events.append(f"drift: the tracked box no longer looks like the target ({lc.drift_checks} "
+                                      "checks in a row); re-identifying")
+                        return self._status(box, est, p, pf, score, "drift", events)
+                    emb = None
+                else:
+                    self._drift = 0
             if emb is not None:
                 self.verifier.learn(emb)
         return self._status(box, est, p, pf, score, events=events)
@@ -370,6 +387,12 @@ class RgbdLock:
         events.append(f"locked on the person {np.hypot(p[0], p[1]):.2f} m ahead")
         return self._status(box, None, p, pf, 1.0, events=events)
 
+    def _not_in_front(self, pf: np.ndarray, pred: np.ndarray, base_pose: np.ndarray) -> bool:
+        """A candidate clearly nearer the robot than where the target should be is what hid it (a passer-by
+        between them, seed Table 4's occlusion switch), not the target: it gets no lenience for its position."""
+        here = np.asarray(base_pose[:2], float)
+        return float(np.hypot(*(pf - here))) >= float(np.hypot(*(pred - here))) - self.cfg.lock.in_front_margin
+
     def _search_radius(self, stamp_ns: int) -> float:
         """How far from the prediction a candidate counts as *where the target should be* (grows with time)."""
         lc = self.cfg.lock
@@ -411,7 +434,8 @@ class RgbdLock:
                     continue
                 # where the target should be, appearance may differ more (distance, pose, light): position is
                 # strong evidence a few seconds after a loss (as the lidar lock's position_accept)
-                near = pred is not None and float(np.hypot(*(pf - pred))) <= radius
+                near = pred is not None and float(np.hypot(*(pf - pred))) <= radius and \
+                    self._not_in_front(pf, pred, base_pose)
                 v = self.verifier.verify([emb], self.cfg.lock.near_factor if near else 1.0)
                 if v.accepted:
                     scored.append((v.distance, box, p, pf))

@@ -139,3 +139,54 @@ def depth_obstacles(depth, camera: CameraModel, follow_cfg: FollowConfig, cfg: P
     if scan is None:
         scan = pseudo_laser(depth, camera, cfg)
     return obstacles_from_points(scan.points, follow_cfg, target_xy, scan.invalid_fraction, min_points=cfg.min_points)
+
+
+_GROUND_VIEW: dict = {}
+
+
+def ground_view(camera: CameraModel, follow_cfg: FollowConfig, step: int = 4,
+                reach: float = 3.0) -> tuple[np.ndarray, np.ndarray]:
+    """Pixels ``(rows, cols)`` (every ``step``-th) whose rays come down to the ground in the robot's corridor (its
+    width plus ``lateral_margin``) within ``reach`` of its front edge.
+
+    Such a pixel always has a depth — the ground, or something nearer on the way: an obstacle in the corridor
+    blocks exactly these rays. (A front camera at 1 m with a 42–58° vertical field of view sees the ground only
+    from ≈ 1.6–2.3 m ahead, so the rays over the emergency zone itself end on the ground beyond it.) Cached per
+    camera and corridor.
+    """
+    oc = follow_cfg.obstacles
+    key = (camera.config, follow_cfg.front_offset, follow_cfg.half_width, oc.lateral_margin, float(reach), int(step))
+    hit = _GROUND_VIEW.get(key)
+    if hit is None:
+        rows, cols = np.arange(0, camera.height, step), np.arange(0, camera.width, step)
+        ray = camera.rays_base(rows, cols)  # (R, C, 3): base_link direction per unit depth
+        tz = float(camera.t[2])
+        with np.errstate(divide="ignore", invalid="ignore"):
+            s = np.where(ray[..., 2] < 0, -tz / ray[..., 2], np.inf)
+        gx, gy = camera.t[0] + s * ray[..., 0], camera.t[1] + s * ray[..., 1]
+        ahead = gx - follow_cfg.front_offset
+        inside = np.isfinite(s) & (ahead >= 0) & (ahead <= reach) & \
+            (np.abs(gy) <= follow_cfg.half_width + oc.lateral_margin)
+        r, c = np.nonzero(inside)
+        hit = (rows[r], cols[c])
+        if len(_GROUND_VIEW) > 16:
+            _GROUND_VIEW.clear()
+        _GROUND_VIEW[key] = hit
+    return hit
+
+
+def corridor_blind_fraction(depth, camera: CameraModel, follow_cfg: FollowConfig, step: int = 4) -> float:
+    """Share (0–1) of the :func:`ground_view` pixels without depth: how blind the camera is on the path ahead.
+
+    The pseudo-laser's ``invalid_fraction`` counts columns with no depth at all; a crate 0.8 m ahead whose depth
+    is lost (strong sun, closer than the sensor's minimum range) leaves the background behind it valid and would
+    pass as free space. Missing depth where the ground or an obstacle must be seen is what the fail-safe needs
+    (issue 9: stay safe when a sensor fails; the lidar path's REP 117 NaN rule). 0 when no pixel sees the corridor.
+    """
+    rows, cols = ground_view(camera, follow_cfg, step)
+    if rows.size == 0:
+        return 0.0
+    d = np.asarray(depth)[rows, cols]
+    with np.errstate(invalid="ignore"):
+        bad = ~((d > 0) & np.isfinite(d))
+    return float(np.count_nonzero(bad)) / float(d.size)
