@@ -102,4 +102,11 @@ def test_cli_fused_and_bad_options(tmp_path):
     assert res.exit_code == 2 and "--sensor rgbd or fused" in res.output
     res = runner.invoke(app, ["follow", "sim", "follow-rgbd", "--sensor", "sonar", "--json", str(tmp_path / "x.json")])
     assert res.exit_code == 2 and "lidar, rgbd or fused" in res.output
+    for args, why in ((["--sensor", "rgbd", "--set", "pursuit.max_speed=1.2"], "--rgbd-set follow."),
+                      (["--sensor", "rgbd", "--person", "0"], "give the gallery too"),
+                      (["--sensor", "fused", "--init", "detect"], "--init is for --sensor rgbd"),
+                      (["--sensor", "rgbd", "--gallery", "g.npz", "--rgbd-set", "reid.enabled=false"],
+                       "re-identification on")):
+        res = runner.invoke(app, ["follow", "sim", "follow-rgbd", "--json", str(tmp_path / "x.json"), *args])
+        assert res.exit_code == 2 and why in res.output, (args, res.output)
     assert not (tmp_path / "x.json").exists()

@@ -46,7 +46,8 @@ def sim(
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress bar.")] = False,
     sensor: Annotated[str, typer.Option("--sensor", help="lidar (seed 000), rgbd (seed 001: the scenario's camera) or "
                                         "fused (lidar tracking + camera re-identification and obstacles).")] = "lidar",
-    rgbd_config: Annotated[Optional[Path], typer.Option("--rgbd-config", help="YAML of RgbdFollowConfig (rgbd, fused).")] = None,
+    rgbd_config: Annotated[Optional[Path], typer.Option("--rgbd-config", help="YAML of RgbdFollowConfig (rgbd; fused takes "
+                                                        "its embedder, keypoints, pseudo_laser and reid sections).")] = None,
     rgbd_overrides: Annotated[Optional[list[str]], typer.Option("--rgbd-set", help="Override an RgbdFollowConfig value, "
                                                                 "e.g. --rgbd-set reid.enabled=false.")] = None,
     gallery: Annotated[Optional[Path], typer.Option("--gallery", help="A ReID gallery (pomona follow gallery build|sim): "
@@ -68,6 +69,10 @@ def sim(
         if idx is not None:
             scn = load_scenario(scenario, list(scenario_set or []) + [f"walkers.{idx}.speed={speed}"])
     cfg = _follow_config(config, overrides)
+    if person is not None and gallery is None:
+        raise ConfigError("--person names a worker of a --gallery: give the gallery too")
+    if init != "truth" and sensor != "rgbd":
+        raise ConfigError("--init is for --sensor rgbd (the lidar path locks on the nearest person ahead)")
     if sensor == "lidar":
         if rgbd_config or rgbd_overrides or gallery or person is not None:
             raise ConfigError("--rgbd-config, --rgbd-set, --gallery and --person are for --sensor rgbd or fused")
@@ -104,6 +109,8 @@ def _camera_runner(sensor, scn, seed, duration, model, cfg, config, overrides, t
 
     rcfg = load_config(RgbdFollowConfig, rgbd_config, rgbd_overrides or [])
     kwargs = {}
+    if gallery is not None and not rcfg.reid.enabled:
+        raise ConfigError("--gallery needs re-identification on (it is off: reid.enabled=false)")
     if gallery is not None:
         g = Gallery.load(gallery)
         g.check_embedder(make_embedder(rcfg))
@@ -111,8 +118,11 @@ def _camera_runner(sensor, scn, seed, duration, model, cfg, config, overrides, t
     if sensor == "rgbd":
         from pomona.followsim.rgbd_runner import run_follow_rgbd
 
-        if config is not None or overrides:  # the FollowConfig options set the camera path's follow section
-            rcfg.follow = cfg
+        if config is not None or overrides:  # they would replace the camera path's own follow defaults
+            raise ConfigError("with --sensor rgbd, set the following parameters with --rgbd-set follow.<key>=… "
+                              "(or a follow: section in --rgbd-config); --config/--set are the lidar path's")
+        if model != "torso":
+            raise ConfigError("--model is the lidar person model: not used with --sensor rgbd")
         return (lambda progress: run_follow_rgbd(scn, seed, duration=duration, config=rcfg, target_walker=target,
                                                  init=init, follower_kwargs=kwargs, progress=progress)), rcfg.follow
     from pomona.followsim.fused_runner import run_follow_fused

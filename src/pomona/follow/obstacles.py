@@ -25,8 +25,8 @@ the laser points directly. Here:
    +inf is "no return" and is fine) — the supervisor goes fail-safe when it
    cannot see ahead.
 
-The same :class:`Obstacles` result will come from the depth image's pseudo-laser
-(issue 9).
+The same :class:`Obstacles` result comes from the depth image's pseudo-laser
+(:mod:`pomona.follow.rgbd.pseudolaser`, issue 9) through :func:`obstacles_from_points`.
 """
 
 from __future__ import annotations

@@ -74,13 +74,13 @@ def run_follow_rgbd(scn: Scenario, seed: int, *, duration: float | None = None, 
         raise ConfigError(f"scenario {scn.name!r} has no walker with id {target_walker} to follow")
     if init not in ("truth", "detect"):
         raise ConfigError(f"init must be 'truth' (the first frame annotated, as seed 001) or 'detect', not {init!r}")
-    cfg = config or RgbdFollowConfig()
+    cfg = (config or RgbdFollowConfig()).model_copy(deep=True)  # init="detect" changes it: not the caller's
     cam = scenario_camera(scn, camera)
     sim = Simulation(scn, seed, duration)
     model = sim_camera_model(cam)
-    follower = RgbdFollower(model, cfg, **(follower_kwargs or {}))
     if init == "detect":
-        follower.lock.cfg.lock.acquire = True
+        cfg.lock.acquire = True
+    follower = RgbdFollower(model, cfg, **(follower_kwargs or {}))
     trunks = trunk_table(sim.world)
     frames, ticks, steps, decision = FrameLog(), TickLog(), [], []
     ns0 = int(scn.start_time_s) * 1_000_000_000
@@ -157,7 +157,8 @@ def _log_frame(sim: Simulation, frames: FrameLog, people, step, t0: float, targe
     others = [o for o in others if np.isfinite(o).all()]
     frames.others_xy.append(np.array(others, float).reshape(-1, 2))
     raw = sim.cast_scan(t0)  # the truth of the emergency stops: what a lidar would have seen
-    fc = cfg.follow
+    # _zone_hit measures from the laser; the camera path's front_offset is from base_link
+    fc = cfg.follow.model_copy(update={"front_offset": cfg.follow.front_offset - float(sim.scn.lidar.xyz[0])})
     frames.hazard.append(_zone_hit(sim, raw, fc, target_walker, -HAZARD_TOLERANCE))
     frames.emergency_justified.append(_zone_hit(sim, raw, fc, target_walker, 0.3, sides=True))
 

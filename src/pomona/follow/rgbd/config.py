@@ -104,7 +104,6 @@ class ReidSettings(ReidConfig):
 class RgbdFollowConfig(ConfigModel):
     """Everything the RGB-D following stack needs (override with ``--set lock.jump_distance=0.8``)."""
 
-    camera: str = Field("realsense_d435", description="camera model: a built-in name or a YAML path")
     follow: FollowConfig = Field(default_factory=lambda: _camera_follow_config())
     depth: TargetDepthConfig = Field(default_factory=TargetDepthConfig)
     pseudo_laser: PseudoLaserConfig = Field(default_factory=PseudoLaserConfig)

@@ -16,9 +16,13 @@ and supervisor unchanged — with two things taken from the latest camera frame:
   (:func:`~pomona.follow.obstacles.merge_obstacles`): an emergency if either
   sees one (the camera sees things above or below the lidar's plane).
 
-A frame older than ``max_frame_age_s`` is not used (no signatures: the lock keeps
-its lidar-only behaviour meanwhile). The robot's motion between the frame and the
-scan (≤ 1/15 s) is ignored: it moves the box by a few pixels.
+The lock's verifier thresholds are set in the camera's units (``verifier.max_distance
+= 1 − reid.min_similarity``), so its position veto can reject a look-alike standing where
+the target should be. A frame older than ``max_frame_age_s`` (0.1 s) is not used (no
+signatures: the lock keeps its lidar-only behaviour meanwhile). The robot's motion
+between the frame and the scan is not compensated: turning at 1.2 rad/s for 1/15 s
+moves a box by ≈ 50 px (a person 3 m away is ≈ 110 px wide), so the box is padded
+(``person_width`` 0.55 m) and the HueSat depth mask keeps only the person's pixels.
 """
 
 from __future__ import annotations
@@ -59,10 +63,14 @@ class FusedFollower(Follower):
     def __init__(self, model, camera: CameraModel, config: FollowConfig | None = None,
                  rgbd_config: RgbdFollowConfig | None = None, laser_in_base: tuple[float, float, float] = (0.0, 0.0, 0.0),
                  tracker_config=None, threshold: float | None = None, *, embedder=None, keypoints=None, verifier=None,
-                 gallery=None, target_person: str | None = None, max_frame_age_s: float = 0.15,
+                 gallery=None, target_person: str | None = None, max_frame_age_s: float = 0.1,
                  person_height: float = 1.75, person_width: float = 0.55) -> None:
         self.rgbd = rgbd_config or RgbdFollowConfig()
-        cfg = config or self.rgbd.follow
+        cfg = (config or FollowConfig()).model_copy(deep=True)
+        # the lock's thresholds in the camera verifier's units (distance = 1 − cosine, not the lidar's standardised
+        # distance of ~4.5): its position veto (position_veto × max_distance) and same-track leniency scale with it
+        cfg.verifier.max_distance = 1.0 - self.rgbd.reid.min_similarity
+        cfg.verifier.samples = self.rgbd.reid.samples
         parts = build_parts(self.rgbd, tracker=False, detector=False, embedder=embedder, keypoints=keypoints,
                             verifier=verifier, gallery=gallery, target_person=target_person)
         super().__init__(model, cfg, tracker_config or follow_tracker_config(), parts.verifier, threshold)

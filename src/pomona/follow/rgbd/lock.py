@@ -21,8 +21,12 @@ relocked" (§2.3.2). :class:`RgbdLock` holds the same four statuses as the lidar
   odometry). A position ``jump_distance`` away from where the target's motion put
   it starts a verification (*sudden jump*); a tracker failure, a score below
   ``tracker.min_score`` or no valid depth for ``lost_after_s`` is a
-  *disappearance*: the lock is ``lost``. While locked, every ``learn_every``-th
-  frame whose keypoint check passes teaches the verifier the target's appearance;
+  *disappearance*: the lock is ``lost``. More than ``refine.max_share`` of the mask
+  nearer than the target's predicted depth is an *occlusion* (something passes in
+  front): ``lost`` at once. Every ``learn_every``-th frame whose keypoint check passes
+  is checked against the target's appearance and, if it still looks like it, teaches
+  the verifier; ``drift_checks`` failures in a row (the tracker slid onto a crate at
+  the target's depth) start a verification (*drift*);
 * ``verifying`` — the robot pauses; ``reid.samples`` embeddings of the box (each
   passing the keypoint check, seed: "complete human keypoints (head and feet)")
   are put to the verifier: accepted → ``locked``, rejected → ``lost``. Nothing is
@@ -30,7 +34,7 @@ relocked" (§2.3.2). :class:`RgbdLock` holds the same four statuses as the lidar
 * ``lost`` — the robot stops; every frame the detector's person boxes that pass
   the keypoint check are embedded and the best match is verified (*reappearance*).
   ``reid.samples`` accepted frames in a row at one place re-initialise the tracker
-  on that box → ``locked``. The lock never moves to another person silently: before
+  on that box → ``locked`` (:mod:`pomona.follow.rgbd.reacquire`). The lock never moves to another person silently: before
   the verifier has an appearance model (``ready()`` false) only the detector's box
   nearest where the target should be, within ``reacquire_radius``, is taken
   (position is then the only evidence, as on the lidar lock), and none when there is
@@ -59,6 +63,7 @@ from pomona.follow.rgbd.camera import CameraModel
 from pomona.follow.rgbd.config import RgbdFollowConfig
 from pomona.follow.rgbd.depth import DepthEstimate, target_depth, target_position
 from pomona.follow.rgbd.frame import RgbdFrame
+from pomona.follow.rgbd.reacquire import Reacquire
 from pomona.follow.rgbd.refine import occluded_share, refine_box
 from pomona.follow.verify import Verifier
 from pomona.geometry import se2_compose
@@ -84,7 +89,7 @@ def _to_fixed(base_pose: np.ndarray, p_base: np.ndarray) -> np.ndarray:
     return se2_compose(base_pose, np.array([p_base[0], p_base[1], 0.0]))[:2]
 
 
-class RgbdLock:
+class RgbdLock(Reacquire):
     """Target box lock with re-identification (see the module docstring); one :meth:`update` per frame."""
 
     def __init__(self, camera: CameraModel, cfg: RgbdFollowConfig, tracker, verifier: Verifier | None,
@@ -253,7 +258,7 @@ class RgbdLock:
             if emb is not None and self.verifier.ready():
                 # the box must still look like the target before it teaches the model (seed §2.2.3: no template
                 # contamination): a tracker that slid onto a crate or a passer-by without a jump shows here
-                if not self.verifier.verify([emb], lc.near_factor).accepted:
+                if not self._still_the_target(emb):
                     self._drift += 1
                     if self._drift >= lc.drift_checks:
                         self._drift = 0
@@ -301,6 +306,20 @@ class RgbdLock:
                 return box
         return fit
 
+    def _still_the_target(self, emb: np.ndarray) -> bool:
+        """The drift check: does the tracked box still look like what was being tracked? Against the embeddings
+        learned while following (cosine ≥ 1 − near_factor × (1 − min_similarity)); a gallery's views are taken at
+        2.5 m, full body, and a worker 1.6 m in front of the camera (head or feet cut) does not match them as well,
+        so in gallery mode the recent views decide (the gallery decides at the re-identification triggers)."""
+        lc = self.cfg.lock
+        if getattr(self.verifier, "has_gallery", False):
+            learned = np.asarray(self.verifier.learned, float)
+            if learned.size == 0:
+                return True
+            limit = 1.0 - lc.near_factor * (1.0 - self.cfg.reid.min_similarity)
+            return float(np.max(learned @ np.asarray(emb, float))) >= limit
+        return self.verifier.verify([emb], lc.near_factor).accepted
+
     def _embed_checked(self, frame: RgbdFrame, box: Box) -> np.ndarray | None:
         """The box's embedding when the keypoint check passes (seed: head and feet visible), else None."""
         if self.embedder is None:
@@ -340,129 +359,3 @@ class RgbdLock:
         self.tracker.reset()
         events.append(f"target lost ({why})")
         return self._status(None, None, None, None, score, trigger or "disappearance", events)
-
-    # ---- finding the target again
-    def _candidates(self, frame: RgbdFrame, base_pose: np.ndarray):
-        """The detector's person boxes with a valid depth: ``[(box, p_base, p_fixed)]``."""
-        if self.detector is None:
-            return []
-        out = []
-        for det in self.detector.detect(frame.rgb, frame.depth):
-            box = det.box.clip(frame.shape[1], frame.shape[0])
-            if box is None or min(box.w, box.h) < self.cfg.lock.min_candidate_px:
-                continue
-            est, p, pf = self._observe(frame, box, base_pose)
-            if pf is not None:
-                out.append((box, p, pf))
-        return out
-
-    def _acquire(self, frame: RgbdFrame, base_pose: np.ndarray, events: list[str]) -> RgbdLockStatus:
-        """Lock on the nearest person 1–3 m ahead (with a gallery: one identified as the named worker)."""
-        lc = self.cfg.lock
-        if not lc.acquire:
-            return self._status(None, None, None, None, 0.0, events=events)
-        front = self.cfg.follow.front_offset
-        best = None
-        for box, p, pf in self._candidates(frame, base_pose):
-            d = float(np.hypot(p[0], p[1]))
-            ahead = abs(np.degrees(np.arctan2(p[1], p[0]))) <= self.cfg.follow.target.acquire_half_angle_deg
-            lo, hi = self.cfg.follow.target.acquire_range
-            if not (ahead and lo <= d - front <= hi):  # seed 000: the worker is followed 1–3 m ahead
-                continue
-            if self._gallery_mode():
-                emb = self._embed_checked(frame, box)
-                if emb is None or not self.verifier.verify([emb]).accepted:
-                    continue
-            if best is None or d < best[0]:
-                best = (d, box, p, pf)
-        if best is None:
-            return self._status(None, None, None, None, 0.0, events=events)
-        _, box, p, pf = best
-        if not self._init_tracker(frame.rgb, box):
-            return self._status(None, None, None, None, 0.0, events=events)
-        self._forget_appearance()
-        self._last_depth, self._depth_ns, self._depth_rate = float("nan"), None, 0.0
-        self.status = "locked"
-        self._accept_position(frame.stamp_ns, pf)
-        events.append(f"locked on the person {np.hypot(p[0], p[1]):.2f} m ahead")
-        return self._status(box, None, p, pf, 1.0, events=events)
-
-    def _not_in_front(self, pf: np.ndarray, pred: np.ndarray, base_pose: np.ndarray) -> bool:
-        """A candidate clearly nearer the robot than where the target should be is what hid it (a passer-by
-        between them, seed Table 4's occlusion switch), not the target: it gets no lenience for its position."""
-        here = np.asarray(base_pose[:2], float)
-        return float(np.hypot(*(pf - here))) >= float(np.hypot(*(pred - here))) - self.cfg.lock.in_front_margin
-
-    def _search_radius(self, stamp_ns: int) -> float:
-        """How far from the prediction a candidate counts as *where the target should be* (grows with time)."""
-        lc = self.cfg.lock
-        if self._last_ns is None:
-            return 0.0
-        dt = max((stamp_ns - self._last_ns) * 1e-9, 0.0)
-        return min(lc.search_radius + lc.search_growth * dt, lc.search_max)
-
-    def _gallery_mode(self) -> bool:
-        return bool(self.cfg.reid.enabled and self.verifier is not None and getattr(self.verifier, "has_gallery", False)
-                    and self.verifier.ready())
-
-    def _reacquire(self, frame: RgbdFrame, base_pose: np.ndarray, events: list[str]) -> RgbdLockStatus:
-        """Seed §2.3.2: "target matching continues until the correct following target is relocked"."""
-        cands = self._candidates(frame, base_pose)
-        pick = None
-        blind = not self.cfg.reid.enabled
-        if blind or self.verifier is None or not self.verifier.ready():
-            pred = self.predicted(frame.stamp_ns)
-            if pred is None and not blind:  # nothing to tell the target by (no appearance, no position): wait
-                return self._status(None, None, None, None, 0.0, events=events)
-            if not blind and self._last_ns is not None and \
-                    (frame.stamp_ns - self._last_ns) * 1e-9 > self.cfg.lock.blind_relock_s:
-                return self._status(None, None, None, None, 0.0, events=events)  # position says nothing any more
-            if cands:  # the box nearest where the target should be, whoever it is
-                key = (lambda c: float(np.hypot(*(c[2] - pred)))) if pred is not None else (lambda c: float(np.hypot(*c[1][:2])))
-                box, p, pf = min(cands, key=key)
-                if pred is None or key((box, p, pf)) <= self.cfg.lock.reacquire_radius:
-                    pick = (box, p, pf)
-            if pick is None:
-                return self._status(None, None, None, None, 0.0, events=events)
-        else:
-            scored = []
-            pred = self.predicted(frame.stamp_ns)
-            radius = self._search_radius(frame.stamp_ns)
-            for box, p, pf in cands:
-                emb = self._embed_checked(frame, box)
-                if emb is None:
-                    continue
-                # where the target should be, appearance may differ more (distance, pose, light): position is
-                # strong evidence a few seconds after a loss (as the lidar lock's position_accept)
-                near = pred is not None and float(np.hypot(*(pf - pred))) <= radius and \
-                    self._not_in_front(pf, pred, base_pose)
-                v = self.verifier.verify([emb], self.cfg.lock.near_factor if near else 1.0)
-                if v.accepted:
-                    scored.append((v.distance, box, p, pf))
-            if not scored:
-                self._streak = []
-                return self._status(None, None, None, None, 0.0, events=events)
-            _, box, p, pf = min(scored, key=lambda s: s[0])
-            if self._streak and float(np.hypot(*(self._streak[-1][1] - pf))) > self.cfg.lock.jump_distance:
-                self._streak = []
-            self._streak.append((box, pf))
-            if len(self._streak) < self.cfg.reid.samples:
-                return self._status(None, None, None, None, 0.0, events=events)
-            pick = (box, p, pf)
-        box, p, pf = pick
-        if not self._init_tracker(frame.rgb, box):
-            self._streak = []
-            return self._status(None, None, None, None, 0.0, events=events)
-        self.status = "locked"
-        self._streak = []
-        self._last_depth, self._depth_ns, self._depth_rate = float("nan"), None, 0.0
-        self._last, self._last_ns = None, None
-        self._vel = np.zeros(2)  # the old target's velocity says nothing about the person found again
-        self._accept_position(frame.stamp_ns, pf)
-        if not self.cfg.reid.enabled:
-            events.append("relocked on the nearest person (no re-identification)")
-        elif self.verifier is None or not self.verifier.ready():
-            events.append("relocked on the person where the target should be (no appearance model yet)")
-        else:
-            events.append("reappearance: re-identified and relocked")
-        return self._status(box, None, p, pf, 1.0, "reappearance", events)
