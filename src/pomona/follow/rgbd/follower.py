@@ -30,8 +30,10 @@ import numpy as np
 from pomona.follow.follower import FollowStep
 from pomona.follow.pursuit import TargetPath, follow_speed, pursuit_command, rate_limit, rotate_command
 from pomona.follow.rgbd.box import Box
+from pomona.follow.rgbd.bystanders import Bystanders
 from pomona.follow.rgbd.camera import CameraModel
 from pomona.follow.rgbd.config import RgbdFollowConfig
+from pomona.follow.rgbd.depth import target_depth, target_position
 from pomona.follow.rgbd.factory import build_parts
 from pomona.follow.rgbd.frame import RgbdFrame
 from pomona.follow.rgbd.lock import RgbdLock, RgbdLockStatus
@@ -68,6 +70,7 @@ class RgbdFollower:
         self._last_cmd_ns: int | None = None
         self._coast: tuple | None = None  # (stamp, target_xy, distance, position, fixed) of the last located frame
         self._clock_events: list[str] = []
+        self.bystanders = Bystanders()
         self.timing = 0.0
 
     @property
@@ -94,6 +97,7 @@ class RgbdFollower:
             step = (frame.stamp_ns - last) * 1e-9
             if step < 0 or step > self.config.follow.supervisor.max_clock_step_s:
                 self._clock_events = self.lock.clock_reset(frame.stamp_ns)
+                self.bystanders.clear()
                 self.path.clear()
                 self._coast = None
                 return f"frame clock jumped by {step:+.3f} s"
@@ -156,6 +160,10 @@ class RgbdFollower:
         why = ""
         if obstacles.emergency:
             why = f"obstacle {obstacles.distances.min():.2f} m ahead ({int(obstacles.sizes.max())} pseudo-laser points)"
+        if not problem and cfg.obstacles.side_clearance > 0:
+            self._watch_bystanders(frame, pose, target_xy)
+            if not why:
+                why = self.bystanders.threat(frame.stamp_ns, pose, cfg)
         n_tr = len(self.supervisor.transitions)
         state = self.supervisor.decide(Situation(frame.stamp_ns, problem, why, st.status, dist), received_ns)
         self.command = self._command(state, pose, st, target_xy, dist, obstacles, scan.points, received_ns)
@@ -189,6 +197,28 @@ class RgbdFollower:
         if state is State.ROTATE and target_xy is not None and self._may_turn(points, target_xy):
             return rotate_command(float(np.arctan2(target_xy[1], target_xy[0])), pc)
         return STOPPED
+
+    def _watch_bystanders(self, frame: RgbdFrame, pose: np.ndarray, target_xy) -> None:
+        """This frame's people other than the target (the detector's boxes at their masked depth) into
+        :class:`~pomona.follow.rgbd.bystanders.Bystanders`."""
+        det = self.lock.detector
+        if det is None:
+            return
+        pts = []
+        for d in det.detect(frame.rgb, frame.depth):
+            box = d.box.clip(frame.shape[1], frame.shape[0])
+            if box is None:
+                continue
+            est = target_depth(frame.depth, box, self.config.depth)
+            if not est.ok:
+                continue
+            p = target_position(self.camera, box, est)
+            if target_xy is not None and float(np.hypot(p[0] - target_xy[0], p[1] - target_xy[1])) <= \
+                    self.config.follow.obstacles.target_clearance + 0.1:
+                continue
+            c, s = np.cos(pose[2]), np.sin(pose[2])
+            pts.append((pose[0] + c * p[0] - s * p[1], pose[1] + s * p[0] + c * p[1]))
+        self.bystanders.update(frame.stamp_ns, np.array(pts, float).reshape(-1, 2))
 
     def _may_turn(self, points: np.ndarray, target_xy: np.ndarray) -> bool:
         """Turning in place is safe as far as the camera sees: no pseudo-laser point but the target's within the
