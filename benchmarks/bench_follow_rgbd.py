@@ -30,7 +30,7 @@ from pomona.followsim.score import score_run
 from pomona.sim.scenario import load_scenario
 
 KEYS = ("ct", "cl", "wt", "wl", "correct_tracking_rate", "loc_error_mean", "loc_error_std", "loc_error_max",
-        "loc_error_p95", "collisions")
+        "loc_error_p95", "collisions", "collisions_while_moving")
 
 
 def one(scenario: str, mode: str, seed: int, speed: float | None = None) -> dict:
@@ -70,12 +70,13 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     ap.add_argument("--speeds", type=float, nargs="+", default=[0.6, 1.0, 1.5])
     ap.add_argument("--skip-table5", action="store_true")
+    ap.add_argument("--skip-table4", action="store_true")
     ap.add_argument("--json", default=None)
     args = ap.parse_args()
     rows = []
     if not args.skip_table5:
         print("Table 5 style: follow-rgbd, rgbd (online ReID), by walking speed")
-        print(f"{'speed':>6} {'seed':>4} {'CTR':>6} {'loc mean':>9} {'std':>6} {'max':>6} {'p95':>6} {'WT':>6} {'coll':>4} {'ms':>6}")
+        print(f"{'speed':>6} {'seed':>4} {'CTR':>6} {'loc mean':>9} {'std':>6} {'max':>6} {'p95':>6} {'WT':>6} {'coll':>4} {'mov':>4} {'ms':>6}")
         for v in args.speeds:
             for s in args.seeds:
                 r = one("follow-rgbd", "rgbd", s, v)
@@ -83,10 +84,14 @@ def main() -> None:
                 f = lambda x: "  n/a" if x is None else f"{x:.3f}"  # noqa: E731
                 print(f"{v:6.1f} {s:4d} {f(r['correct_tracking_rate']):>6} {f(r['loc_error_mean']):>9} "
                       f"{f(r['loc_error_std']):>6} {f(r['loc_error_max']):>6} {f(r['loc_error_p95']):>6} "
-                      f"{r['wt']:6.3f} {r['collisions']:4d} {r['decision_ms_mean']:6.1f}", flush=True)
-    print("\nTable 4 style: interference scenarios, mean over seeds", args.seeds)
-    print(f"{'scenario':<20} {'mode':<13} {'CT':>6} {'CL':>6} {'WT':>6} {'WL':>6} {'CT+CL':>6} {'coll':>4}")
-    for scenario in ("follow-rgbd-similar", "follow-fusion"):
+                      f"{r['wt']:6.3f} {r['collisions']:4d} {r['collisions_while_moving']:4d} {r['decision_ms_mean']:6.1f}", flush=True)
+    if args.skip_table4:
+        scenarios = ()
+    else:
+        scenarios = ("follow-rgbd-similar", "follow-fusion")
+        print("\nTable 4 style: interference scenarios, mean over seeds", args.seeds)
+        print(f"{'scenario':<20} {'mode':<13} {'CT':>6} {'CL':>6} {'WT':>6} {'WL':>6} {'CT+CL':>6} {'coll':>4}")
+    for scenario in scenarios:
         for mode in ("rgbd-noreid", "rgbd", "rgbd-gallery", "lidar", "fused"):
             part = [one(scenario, mode, s) for s in args.seeds]
             rows += part

@@ -79,3 +79,33 @@ def test_stale_scans_stop_the_robot_within_200_ms():
     assert np.any(v[(t > 2.0) & (t < last)] > 0)  # it was moving before
     late = t > last + 0.2 + 0.02 + 1e-9
     assert late.any() and np.all(v[late] == 0) and np.all(w[late] == 0)
+
+
+def test_collisions_while_moving_counts_only_episodes_that_began_with_the_base_moving():
+    """Three episodes: the robot driving into a crate, a walker brushing the standing robot, the robot turning
+    into a person: collisions 3, collisions_while_moving 2 (hand-built ticks)."""
+    from pomona.followsim.clearance import Clearance
+    from pomona.followsim.runner import FollowRun, FrameLog, TickLog
+
+    inf = float("inf")
+    free, crate, person = Clearance(inf, 1.0, 1.0, inf), Clearance(inf, 1.0, -0.01, inf), Clearance(inf, -0.02, 1.0, inf)
+    seq = [(free, 0.5, 0.0), (crate, 0.5, 0.0), (crate, 0.0, 0.0), (free, 0.0, 0.0), (person, 0.0, 0.0),
+           (person, 0.0, 0.0), (free, 0.0, 0.0), (person, 0.0, 0.6), (free, 0.0, 0.0)]
+    tk = TickLog()
+    for i, (c, v, w) in enumerate(seq):
+        tk.t.append(i * 0.02)
+        tk.v.append(v)
+        tk.w.append(w)
+        tk.true_v.append(v)
+        tk.true_w.append(w)
+        tk.clearance.append(c)
+        tk.last_delivery.append(0.0)
+        tk.robot_pose.append((0.0, 0.0, 0.0))
+        tk.worker_xy.append((2.0, 0.0))
+    fr = FrameLog(t=[0.0], delivered=[True], state=["follow"], output_xy=[np.array([2.0, 0.0])],
+                  target_xy=[np.array([2.0, 0.0])], target_visible=[True], others_xy=[np.zeros((0, 2))],
+                  emergency_justified=[False], hazard=[False], output_map=[np.array([2.0, 0.0])])
+    run = FollowRun("hand", 0, 0.2, 0, fr, tk, [], [], [0.001])
+    rep = score_run(run)
+    assert rep["collisions"] == 3 and rep["collisions_by_kind"]["other_person"] == 2
+    assert rep["collisions_while_moving"] == 2

@@ -5,7 +5,8 @@
   *visible* when at least ``min_visible_beams`` beams of the scan hit its body;
 * the minimum distance between the robot's footprint and any person, and
   collisions (a collision is an episode of overlap with a person, an obstacle or a
-  trunk, counted once however long it lasts);
+  trunk, counted once however long it lasts), and how many began while the robot moved
+  (``collisions_while_moving``: a scripted walker walking into a standing robot is not the robot's doing);
 * emergency stops, each *justified* when the truth shows something other than the
   target within 1.3 m of the front in the robot's corridor, or within 0.6 m of its
   sides (the side clearance + 0.3 m), at that scan;
@@ -37,6 +38,11 @@ def score_run(run: FollowRun, config: FollowConfig | None = None, gate: float = 
                          np.array(fr.target_visible, bool), fr.others_xy, gate)
     kinds = ("target", "other_person", "obstacle", "trunk")
     coll = {k: _episodes([c.collision == k for c in tk.clearance]) for k in kinds}
+    # a collision episode counts as the robot's when the base was moving as it began (a scripted walker that walks
+    # into a standing robot cannot be avoided by stopping)
+    hit = np.array([bool(c.collision) for c in tk.clearance], bool)
+    starts = np.flatnonzero(hit & ~np.r_[False, hit[:-1]]) if hit.size else np.zeros(0, int)
+    moving = sum(1 for i in starts if abs(tk.true_v[i]) > 0.05 or abs(tk.true_w[i]) > 0.05)
     person = np.array([c.person for c in tk.clearance]) if tk.clearance else np.zeros(0)
     states = np.array(fr.state)
     emerg = [i for i in range(len(states)) if states[i] == State.EMERGENCY_STOP.value
@@ -50,7 +56,7 @@ def score_run(run: FollowRun, config: FollowConfig | None = None, gate: float = 
     report = {
         "scenario": run.scenario, "seed": run.seed, "duration_s": run.duration, "frames": sc.frames,
         **{k: v for k, v in sc.to_dict().items() if k != "frames"},
-        "collisions": int(sum(coll.values())), "collisions_by_kind": coll,
+        "collisions": int(sum(coll.values())), "collisions_by_kind": coll, "collisions_while_moving": int(moving),
         "min_person_distance_m": None if not person.size or not np.isfinite(person.min()) else float(person.min()),
         "emergency_stops": len(emerg), "emergency_stops_justified": int(justified),
         "following_distance_m": distance_stats(dist[following]),
