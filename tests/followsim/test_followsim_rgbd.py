@@ -47,16 +47,17 @@ def test_the_camera_robot_follows_the_worker(rgbd_run):
 
 
 def test_a_blinded_depth_camera_stops_the_robot():
-    """Every frame's depth zeroed from 3 s on (a blinded sensor): fail-safe, zero commands, no collision."""
+    """Every frame's depth zeroed from 2 s on (a blinded sensor): fail-safe, zero commands, no collision."""
     def blind(i, t, frame):
-        return frame if t < 3.0 else RgbdFrame(frame.stamp_ns, frame.rgb, np.zeros_like(frame.depth))
+        return frame if t < 2.0 else RgbdFrame(frame.stamp_ns, frame.rgb, np.zeros_like(frame.depth))
 
-    run = run_follow_rgbd(load_scenario("follow-rgbd"), 0, duration=4.5, frame_filter=blind)
-    late = [s for s in run.steps if s.stamp_ns * 1e-9 - 1.7e9 > 3.05]
+    run = run_follow_rgbd(load_scenario("follow-rgbd"), 0, duration=3.2, frame_filter=blind)
+    assert any(s.state is State.FOLLOW and s.command.v > 0 for s in run.steps)  # it was driving before
+    late = [s for s in run.steps if s.stamp_ns * 1e-9 - 1.7e9 > 2.05]
     assert late and all(s.state is State.FAILSAFE for s in late)
     assert all(s.command.is_zero for s in late)
     t = np.array(run.ticks.t)
-    assert np.all(np.abs(np.array(run.ticks.v)[t > 3.3]) == 0.0)
+    assert np.all(np.abs(np.array(run.ticks.v)[t > 2.3]) == 0.0)
 
 
 def test_reid_prevents_wrong_tracking_among_look_alikes():
@@ -81,7 +82,7 @@ def test_cli_follow_sim_with_the_camera_and_a_gallery(tmp_path):
     res = runner.invoke(app, ["follow", "gallery", "sim", "follow-rgbd", "--out", str(g)])
     assert res.exit_code == 0, res.output
     assert "2 persons" in res.output and g.exists()
-    res = runner.invoke(app, ["follow", "sim", "follow-rgbd", "--sensor", "rgbd", "--gallery", str(g), "--duration", "3",
+    res = runner.invoke(app, ["follow", "sim", "follow-rgbd", "--sensor", "rgbd", "--gallery", str(g), "--duration", "2",
                               "--json", str(tmp_path / "r.json"), "-q"])
     assert res.exit_code == 0, res.output
     rep = json.loads((tmp_path / "r.json").read_text())
@@ -93,7 +94,7 @@ def test_cli_follow_sim_with_the_camera_and_a_gallery(tmp_path):
 
 def test_cli_fused_and_bad_options(tmp_path):
     """--sensor fused runs and reports; a lidar run refuses camera options; an unknown sensor is an error."""
-    res = runner.invoke(app, ["follow", "sim", "follow-rgbd", "--sensor", "fused", "--duration", "3",
+    res = runner.invoke(app, ["follow", "sim", "follow-rgbd", "--sensor", "fused", "--duration", "2",
                               "--json", str(tmp_path / "f.json"), "-q"])
     assert res.exit_code == 0, res.output
     rep = json.loads((tmp_path / "f.json").read_text())
