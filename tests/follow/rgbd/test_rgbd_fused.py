@@ -66,17 +66,59 @@ def test_signatures_are_embeddings_of_the_tracks_in_view(fused):
     fused.on_frame(f)
     tracks = [track(1, 4.0 - LASER_X, 0.5), track(2, 4.5 - LASER_X, -0.8), track(3, -2.0, 0.0),  # 3: behind
               track(4, 3.0, 0.0, misses=2)]  # 4: coasting, not seen by this scan
-    sigs = fused._signatures(segment_scan([], stamp_ns=50_000_000), tracks)
+    sigs = fused._camera_signatures(segment_scan([], stamp_ns=50_000_000), tracks)
     assert sorted(sigs) == [1, 2] and fused.camera_signatures == 2
     emb = fused.embedder
     np.testing.assert_allclose(sigs[1], emb.embed(f.rgb, f.depth, person_box(CAMERA, np.array([4.0, 0.5]))))
     assert float(sigs[1] @ sigs[2]) < 0.85  # red / denim against white / khaki
     assert float(sigs[1] @ emb.embed(f.rgb, f.depth, true_box(labels, 1))) > 0.95  # the worker's own silhouette
     # a frame 200 ms older than the scan (> 150 ms) is stale: no signatures, the lock stays lidar-only
-    assert fused._signatures(segment_scan([], stamp_ns=200_000_000), tracks) == {}
+    assert fused._camera_signatures(segment_scan([], stamp_ns=200_000_000), tracks) == {}
     # the keypoint check gates the embedding (seed: head and feet visible)
     fused.keypoints = FakeKeypoints(ok=False)
-    assert fused._signatures(segment_scan([], stamp_ns=50_000_000), tracks) == {}
+    assert fused._camera_signatures(segment_scan([], stamp_ns=50_000_000), tracks) == {}
+
+
+def test_joined_signatures_carry_the_lidar_part_and_nan_where_the_camera_has_none(fused):
+    """``_signatures`` joins each track's lidar signature (3) and embedding (D); a stale frame leaves NaN."""
+    solids = person(4.0, 0.5, label=1)
+    f, labels = frame(solids, stamp_ns=0)
+    fused.on_frame(f)
+    tracks = [track(1, 3.4, 0.5)]
+    scan = segment_scan([], stamp_ns=50_000_000)
+    joined = fused._signatures(scan, tracks)
+    cam = fused._camera_signatures(scan, tracks)
+    dim = fused.embedder.dim
+    assert sorted(joined) == [1] and joined[1].shape == (3 + dim,)
+    np.testing.assert_allclose(joined[1][3:], cam[1])
+    assert np.all(np.isnan(joined[1][:3]))  # no scan points near it: no lidar part
+    stale = fused._signatures(segment_scan([], stamp_ns=400_000_000), tracks)
+    assert all(np.all(np.isnan(v[3:])) for v in stale.values())
+
+
+def test_fused_verifier_camera_first_then_lidar_in_camera_units():
+    """With embeddings the camera decides; without (keypoint check failed) the lidar decides, its distance scaled
+    by camera_limit / lidar_limit so the lock's thresholds hold for both."""
+    from pomona.follow.config import VerifierConfig
+    from pomona.follow.rgbd.fused import FusedVerifier
+    from pomona.follow.verify import LidarVerifier
+    from tests.follow.rgbd.synthetic_rgbd import FakeVerifier
+
+    cam = FakeVerifier(accept=False)
+    lid = LidarVerifier(VerifierConfig(min_history=2))
+    v = FusedVerifier(lid, cam, 4, camera_limit=0.1)
+    sig = np.array([0.45, 0.25, np.nan, 1.0, 0.0, 0.0, 0.0])
+    for _ in range(5):
+        v.learn(sig)
+    assert len(cam.learned) == 5 and lid.ready()
+    assert v.verify([sig]).accepted is False and cam.calls == [(1, 1.0)]  # the camera decided
+    no_cam = np.r_[sig[:3], np.full(4, np.nan)]
+    out = v.verify([no_cam, no_cam, no_cam])
+    assert out.accepted and out.distance == pytest.approx(0.0, abs=1e-9) and len(cam.calls) == 1
+    far = np.r_[[0.9, 0.6, np.nan], np.full(4, np.nan)]  # twice as wide and deep: rejected by the lidar
+    out = v.verify([far])
+    raw = lid.verify([far[:3]])
+    assert not out.accepted and out.distance == pytest.approx(raw.distance * 0.1 / VerifierConfig().max_distance)
 
 
 def test_obstacles_merge_what_only_the_camera_sees(fused):

@@ -38,6 +38,7 @@ from pomona.follow.rgbd.config import RgbdFollowConfig
 from pomona.follow.rgbd.factory import build_parts
 from pomona.follow.rgbd.frame import RgbdFrame
 from pomona.follow.rgbd.pseudolaser import depth_obstacles
+from pomona.follow.verify import LidarVerifier, Verdict
 from pomona.types import LaserScan
 
 
@@ -57,6 +58,55 @@ def person_box(camera: CameraModel, foot_xy: np.ndarray, height: float = 1.75, w
     return box.clip(camera.width, camera.height)
 
 
+class FusedVerifier:
+    """Issue 5's :class:`~pomona.follow.verify.Verifier` over joined signatures ``[lidar (3), embedding (D)]``.
+
+    The camera decides whenever the candidate has embeddings (and the camera verifier is ready); otherwise the
+    lidar verifier does — a worker whose legs a crate hides fails the keypoint check, and the lock would wait for
+    camera views that never come. The lidar's distance is scaled into the camera's units (``× camera_limit /
+    lidar_limit``), so the lock's single set of thresholds (position veto, same-track leniency) holds for both.
+    """
+
+    def __init__(self, lidar: LidarVerifier, camera, dim: int, camera_limit: float) -> None:
+        self.lidar, self.camera, self.dim = lidar, camera, int(dim)
+        self.scale = float(camera_limit) / float(lidar.cfg.max_distance)
+
+    def reset(self) -> None:
+        """A new target: both models start afresh (a gallery is kept)."""
+        self.lidar.reset()
+        if self.camera is not None and hasattr(self.camera, "reset"):
+            self.camera.reset()
+
+    def _split(self, sig: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+        sig = np.asarray(sig, float)
+        emb = sig[3:]
+        return sig[:3], (emb if emb.size == self.dim and np.all(np.isfinite(emb)) else None)
+
+    def learn(self, signature: np.ndarray) -> None:
+        """Teach the lidar model its part and the camera model its embedding, when there is one."""
+        lid, emb = self._split(signature)
+        if np.any(np.isfinite(lid[:2])):
+            self.lidar.learn(lid)
+        if emb is not None and self.camera is not None:
+            self.camera.learn(emb)
+
+    def ready(self) -> bool:
+        """Either model can decide."""
+        return self.lidar.ready() or (self.camera is not None and self.camera.ready())
+
+    def verify(self, signatures: list[np.ndarray], factor: float = 1.0) -> Verdict:
+        """The camera's verdict on the candidate's embeddings, else the lidar's (distance in the camera's units)."""
+        parts = [self._split(s) for s in signatures]
+        embs = [e for _, e in parts if e is not None]
+        if embs and self.camera is not None and self.camera.ready():
+            return self.camera.verify(embs, factor)
+        lids = [lid for lid, _ in parts if np.any(np.isfinite(lid[:2]))]
+        if not lids or not self.lidar.ready():
+            return Verdict(False, float("inf"))
+        v = self.lidar.verify(lids, factor)
+        return Verdict(v.accepted, v.distance * self.scale)
+
+
 class FusedFollower(Follower):
     """The lidar follower with camera re-identification and pseudo-laser obstacles (see the module docstring)."""
 
@@ -67,13 +117,14 @@ class FusedFollower(Follower):
                  person_height: float = 1.75, person_width: float = 0.55) -> None:
         self.rgbd = rgbd_config or RgbdFollowConfig()
         cfg = (config or FollowConfig()).model_copy(deep=True)
+        lidar_cfg = cfg.verifier.model_copy()
         # the lock's thresholds in the camera verifier's units (distance = 1 − cosine, not the lidar's standardised
         # distance of ~4.5): its position veto (position_veto × max_distance) and same-track leniency scale with it
         cfg.verifier.max_distance = 1.0 - self.rgbd.reid.min_similarity
-        cfg.verifier.samples = self.rgbd.reid.samples
         parts = build_parts(self.rgbd, tracker=False, detector=False, embedder=embedder, keypoints=keypoints,
                             verifier=verifier, gallery=gallery, target_person=target_person)
-        super().__init__(model, cfg, tracker_config or follow_tracker_config(), parts.verifier, threshold)
+        fused = FusedVerifier(LidarVerifier(lidar_cfg), parts.verifier, parts.embedder.dim, cfg.verifier.max_distance)
+        super().__init__(model, cfg, tracker_config or follow_tracker_config(), fused, threshold)
         self.camera = camera
         self.embedder, self.keypoints = parts.embedder, parts.keypoints
         self.laser_in_base = np.asarray(laser_in_base, float)  # x, y, yaw of the laser in base_link
@@ -104,6 +155,17 @@ class FusedFollower(Follower):
         return np.column_stack((c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]))
 
     def _signatures(self, scan: LaserScan, tracks_scan) -> dict[int, np.ndarray]:
+        """Per live track: its lidar signature and its camera embedding (NaN where the camera has none), joined
+        for the :class:`FusedVerifier`."""
+        lidar = super()._signatures(scan, tracks_scan)
+        cam = self._camera_signatures(scan, tracks_scan)
+        dim = self.lock.verifier.dim
+        out = {}
+        for tid in set(lidar) | set(cam):
+            out[tid] = np.concatenate((lidar.get(tid, np.full(3, np.nan)), cam.get(tid, np.full(dim, np.nan))))
+        return out
+
+    def _camera_signatures(self, scan: LaserScan, tracks_scan) -> dict[int, np.ndarray]:
         """Camera embeddings of the live tracks (by id), from the latest fresh frame; {} without one."""
         frame = self._fresh_frame(scan.stamp_ns)
         live = [t for t in tracks_scan if not t.misses]
