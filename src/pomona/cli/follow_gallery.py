@@ -78,6 +78,38 @@ def build(
     typer.echo(f"wrote {out}: {len(counts)} persons, {sum(counts.values())} views, {gallery.dim}-D {emb.describe()['name']}")
 
 
+@gallery_app.command("from-bag")
+@clean_errors
+def from_bag(
+    recording: Annotated[Path, typer.Argument(help="A recording with the camera's colour (and aligned depth) images.")],
+    views: Annotated[Path, typer.Option("--views", help="CSV person,stamp_ns,x,y,w,h: one row per view of a worker.")],
+    out: Annotated[Path, typer.Option("--out", "-o", help="The gallery file to write (.npz).")],
+    color_topic: Annotated[str, typer.Option("--color-topic")] = "/camera/color/image_raw",
+    depth_topic: Annotated[Optional[str], typer.Option("--depth-topic", help="Aligned depth (32FC1 m or 16UC1 mm); "
+                                                       "'' for none.")] = "/camera/depth/image_raw",
+    min_views: Annotated[int, typer.Option("--min-views", min=1, help="Warn for a worker with fewer views (seed 001: 4).")] = 4,
+    overrides: Annotated[Optional[list[str]], typer.Option("--set", help="Override a HueSatConfig value.")] = None,
+    overwrite: Annotated[bool, typer.Option("--overwrite", help="Replace --out if it exists.")] = False,
+) -> None:
+    """Embed the workers' views listed in a CSV from a recording's camera topics and write the gallery."""
+    from pomona.errors import InputError
+    from pomona.follow.rgbd.gallery_bag import build_gallery_from_recording
+
+    if out.exists() and not overwrite:
+        raise InputError("exists (use --overwrite to replace it)", path=out)
+    emb = _embedder("huesat", None, (128, 256), (0.485, 0.456, 0.406), (0.229, 0.224, 0.225), overrides)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        gallery = build_gallery_from_recording(recording, views, emb, color_topic, depth_topic or None,
+                                               min_views=min_views)
+    for w in caught:
+        _stderr().print(f"warning: {w.message}", highlight=False, markup=False, soft_wrap=True)
+    gallery.save(out)
+    counts = gallery.view_counts()
+    typer.echo(f"wrote {out}: {len(counts)} persons ({', '.join(f'{p}: {n} views' for p, n in counts.items())}), "
+               f"{gallery.dim}-D huesat")
+
+
 @gallery_app.command("sim")
 @clean_errors
 def sim_cmd(
