@@ -68,7 +68,7 @@ class RgbdFollower:
         self.command = STOPPED
         self._last_stamp: int | None = None
         self._last_cmd_ns: int | None = None
-        self._coast: tuple | None = None  # (stamp, target_xy, distance, position, fixed) of the last located frame
+        self._coast: tuple | None = None  # (stamp, position, fixed) of the last located frame
         self._clock_events: list[str] = []
         self.bystanders = Bystanders()
         self.timing = 0.0
@@ -135,12 +135,12 @@ class RgbdFollower:
             dist = rng + cfg.target.centre_offset - cfg.front_offset
             if st.status == "locked":
                 self.path.add(st.position_fixed)
-                self._coast = (frame.stamp_ns, target_xy, dist, st.position, st.position_fixed)
+                self._coast = (frame.stamp_ns, st.position, st.position_fixed)
         elif st.status == "locked" and self._coast is not None and \
                 (frame.stamp_ns - self._coast[0]) * 1e-9 <= self.config.lock.lost_after_s:
             # locked but no valid depth this frame (holes in strong light): coast on the last position until the
             # lock's own timeout declares the target lost, rather than flicker to idle
-            _, _, _, position, fixed = self._coast
+            _, position, fixed = self._coast
             c, sn = np.cos(pose[2]), np.sin(pose[2])  # the fixed-frame position seen from where the robot is now
             dx, dy = fixed[0] - pose[0], fixed[1] - pose[1]
             xy = np.array([c * dx + sn * dy, -sn * dx + c * dy])
@@ -201,11 +201,8 @@ class RgbdFollower:
     def _watch_bystanders(self, frame: RgbdFrame, pose: np.ndarray, target_xy) -> None:
         """This frame's people other than the target (the detector's boxes at their masked depth) into
         :class:`~pomona.follow.rgbd.bystanders.Bystanders`."""
-        det = self.lock.detector
-        if det is None:
-            return
         pts = []
-        for d in det.detect(frame.rgb, frame.depth):
+        for d in self.lock.detections(frame):
             box = d.box.clip(frame.shape[1], frame.shape[0])
             if box is None:
                 continue

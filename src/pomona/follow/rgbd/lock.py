@@ -119,6 +119,7 @@ class RgbdLock(Reacquire):
         self._last_depth, self._depth_ns, self._depth_rate = float("nan"), None, 0.0
         self._init_error = ""
         self._drift = 0  # appearance checks failed in a row while locked
+        self._detected: tuple | None = None  # (frame stamp, the detector's boxes of that frame)
 
     def _forget_appearance(self) -> None:
         """A new target: the verifier's online model starts afresh (a gallery is kept; as the lidar lock)."""

@@ -32,12 +32,20 @@ if TYPE_CHECKING:
 class Reacquire:
     """The acquisition and re-acquisition methods of :class:`~pomona.follow.rgbd.lock.RgbdLock`."""
 
-    def _candidates(self, frame: RgbdFrame, base_pose: np.ndarray):
-        """The detector's person boxes with a valid depth: ``[(box, p_base, p_fixed)]``."""
+    def detections(self, frame: RgbdFrame) -> list:
+        """The detector's person boxes of ``frame``, run once per frame (the follower's bystander watch reuses them)."""
         if self.detector is None:
             return []
+        cached = self._detected
+        if cached is None or cached[0] != frame.stamp_ns:
+            cached = (frame.stamp_ns, self.detector.detect(frame.rgb, frame.depth))
+            self._detected = cached
+        return cached[1]
+
+    def _candidates(self, frame: RgbdFrame, base_pose: np.ndarray):
+        """The detector's person boxes with a valid depth: ``[(box, p_base, p_fixed)]``."""
         out = []
-        for det in self.detector.detect(frame.rgb, frame.depth):
+        for det in self.detections(frame):
             box = det.box.clip(frame.shape[1], frame.shape[0])
             if box is None or min(box.w, box.h) < self.cfg.lock.min_candidate_px:
                 continue
