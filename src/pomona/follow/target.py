@@ -13,13 +13,16 @@
   target track's next signatures are checked; a mismatch, or a jump during the
   crossing, starts a verification from where the target was going before it. The search
   then follows the target's course for up to 3 s: a look-alike defeats any
-  signature, not the way the two walked;
+  signature, not the way the two walked. Tracks that have stayed within a torso's
+  width of the target for a second (:mod:`pomona.follow.fragments`: the worker's
+  arms, the canopy she picks in) are pieces of her body, not crossers;
 * ``lost`` — the target's track was deleted or not updated for ``lost_after_s``
   (*disappearance*). The robot stops; the lock never moves to another person
   silently: a track appearing near where the target should be (*reappearance*)
   is only a candidate;
 * ``verifying`` — a candidate (the nearest person to the target's predicted
-  position, once no one else is within ``crossing_distance`` of it) is observed
+  position, once no one else — its own body's fragments aside — is within
+  ``CROSSING_DISTANCE`` of it) is observed
   for ``samples`` scans and put to the :class:`~pomona.follow.verify.Verifier`:
   accepted → ``locked`` on it, rejected → ``lost``. A candidate within
   ``position_accept`` of where the target should be, or the only person within the
@@ -44,6 +47,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from pomona.follow.config import TargetConfig, VerifierConfig
+from pomona.follow.fragments import BodyFragments
 from pomona.follow.verify import LidarVerifier, Verifier
 from pomona.tracking.track import Track
 
@@ -92,6 +96,7 @@ class TargetLock:
         self._before_crossing: tuple[np.ndarray, np.ndarray, int] | None = None
         self._alone = False
         self._first: dict[int, tuple[np.ndarray, int, float]] = {}
+        self.fragments = BodyFragments()
         self.rejected: dict[int, int] = {}  # track id → when it was rejected (ns)
 
     def _forget_candidate(self) -> None:
@@ -103,6 +108,7 @@ class TargetLock:
     def tracker_reset(self, stamp_ns: int) -> list[str]:
         """The tracker lost its ids (a clock jump): a locked target becomes lost, to be re-identified."""
         self.rejected.clear()
+        self.fragments.reset()
         if self.status in ("locked", "verifying"):
             self.status = "lost"
             self._forget_candidate()
@@ -145,6 +151,7 @@ class TargetLock:
             else:
                 seen[t.id] = (first[0], first[1], max(first[2], float(np.hypot(*(t.position - first[0])))))
         self._first = seen
+        self.fragments.update(stamp_ns, tracks)
 
     def is_static(self, track: Track, stamp_ns: int) -> bool:
         """Seen for more than ``STATIC_AGE_S`` without ever moving ``STATIC_MOVE`` m: a tree or a post, not the worker."""
@@ -203,8 +210,9 @@ class TargetLock:
                 self.last_xy, self.last_vel, self.last_ns = self._before_crossing
                 self.watching, self.trigger = False, "crossing"
             return
-        crossing = any(o.id != t.id and not o.misses and np.hypot(o.x - t.x, o.y - t.y) < CROSSING_DISTANCE
-                       for o in tracks)
+        parts = self.fragments.of(t.id, stamp_ns)  # the worker's arms or the canopy around it: not a crosser
+        crossing = any(o.id != t.id and o.id not in parts and not o.misses
+                       and np.hypot(o.x - t.x, o.y - t.y) < CROSSING_DISTANCE for o in tracks)
         self.last_xy, self.last_vel, self.last_ns = t.position.copy(), t.velocity.copy(), stamp_ns
         sig = signatures.get(t.id)
         if crossing:  # someone close: a tracker may swap the two; stop learning and check the target afterwards
@@ -274,10 +282,13 @@ class TargetLock:
         if d[i] > self._radius(stamp_ns):
             return None, False
         best = live[i]
-        clear = all(np.hypot(o.x - best.x, o.y - best.y) >= CROSSING_DISTANCE for o in tracks if o.id != best.id)
+        parts = self.fragments.of(best.id, stamp_ns)  # pieces of the candidate's own body are not other people
+        clear = all(np.hypot(o.x - best.x, o.y - best.y) >= CROSSING_DISTANCE for o in tracks
+                    if o.id != best.id and o.id not in parts)
         # the only (moving) person in the search area, as far as position can tell (POSITION_RADIUS)
+        body = np.array([t.id not in parts for t in live])
         self._alone = d[i] <= POSITION_RADIUS and int(
-            np.count_nonzero(moving & (d <= min(self._radius(stamp_ns), POSITION_RADIUS)))) == 1
+            np.count_nonzero(moving & body & (d <= min(self._radius(stamp_ns), POSITION_RADIUS)))) == 1
         return best, clear
 
     def _search(self, stamp_ns, tracks, events) -> None:
