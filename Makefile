@@ -20,13 +20,20 @@ sysdeps:
 
 # Reinstall only when pyproject.toml changes. The ROS 2 wheels (extra `ros`) are tried after the rest:
 # if they cannot be installed, the ROS tests are skipped with the reason kept in .venv/.ros-unavailable.
-$(STAMP): pyproject.toml constraints/ros.txt
+# tf2_msgs has no wheel: src/pomona/ros/tf2_build/build_tf2_msgs.sh (pomona ros build-tf2) generates it with the wheels' rosidl + ament_cmake (~10 s);
+# if that fails, the TF tests are skipped with the reason kept in .venv/.tf2-unavailable.
+$(STAMP): pyproject.toml constraints/ros.txt src/pomona/ros/tf2_build/requirements.txt src/pomona/ros/tf2_build/build_tf2_msgs.sh
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --disable-pip-version-check -e '.[dev,live,rgbd]'
 	@if $(BIN)/python -m pip install -q --disable-pip-version-check -c constraints/ros.txt -e '.[dev,live,rgbd,ros]' \
 	    >$(VENV)/.ros-install.log 2>&1; then rm -f $(VENV)/.ros-unavailable; \
 	  else tail -n 3 $(VENV)/.ros-install.log >$(VENV)/.ros-unavailable; \
 	    echo "warning: the ROS 2 wheels did not install ($(VENV)/.ros-install.log); the ROS tests will be skipped"; fi
+	@if test ! -f $(VENV)/.ros-unavailable; then \
+	  if PIP_CONSTRAINT=$(CURDIR)/constraints/ros.txt src/pomona/ros/tf2_build/build_tf2_msgs.sh $(VENV) >$(VENV)/.tf2-build.log 2>&1; \
+	  then rm -f $(VENV)/.tf2-unavailable; \
+	  else tail -n 2 $(VENV)/.tf2-build.log >$(VENV)/.tf2-unavailable; \
+	    echo "warning: tf2_msgs could not be built ($(VENV)/.tf2-build.log); the nodes take the mount from parameters"; fi; fi
 	@touch $(STAMP)
 
 demo: sysdeps $(STAMP)
@@ -68,7 +75,7 @@ peers: $(PEERS)
 
 # Rebuild the shipped person models (torso: simulator; legs: ../shared/data/real/leg_tracker).
 models: $(STAMP)
-	$(BIN)/python -m pomona.people.shipped --out src/pomona/models
+	$(BIN)/python -m pomona.people.shipped --out src/pomona/models --jobs 2
 
 clean:
 	rm -rf $(VENV) $(DEMO_OUT) .pytest_cache

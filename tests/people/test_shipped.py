@@ -84,5 +84,6 @@ def test_torso_model_rarely_fires_on_real_tree_trunks():
 
 @pytest.mark.slow
 def test_torso_model_rebuilds_to_the_same_bytes(tmp_path):
-    build_torso(tmp_path / "torso.npz")
+    """Two processes simulate the sixteen runs (half the time on two cores); the bytes must not depend on it."""
+    build_torso(tmp_path / "torso.npz", jobs=2)
     assert (tmp_path / "torso.npz").read_bytes() == (SHIPPED_DIR / "torso.npz").read_bytes()

@@ -18,7 +18,7 @@
   22 features, unweighted 100-tree forests with a temporal second stage, best-F1
   threshold); its metadata says ``target: legs``, so trackers pair its detections.
 
-Run: ``python -m pomona.people.shipped --out src/pomona/models [--real-data DIR] [--only torso|legs]``.
+Run: ``python -m pomona.people.shipped --out src/pomona/models [--real-data DIR] [--only torso|legs] [--jobs N]``.
 """
 
 from __future__ import annotations
@@ -74,9 +74,23 @@ def trunk_scenario(seed: int, n: int = TRUNKS_PER_RUN, diameter: tuple[float, fl
     return Scenario.model_validate(data)
 
 
-def build_torso(out: Path, duration: float = 20.0) -> PersonModel:
-    """Simulate (plain runs and runs with extra trunks), label by truth, train and save the ``torso`` model."""
+def _run_dataset(job: tuple) -> SegmentDataset:
+    """One training run of :func:`build_torso`: simulate it to a temporary bag and label its segments by truth."""
     from pomona.sim.recorder import simulate
+
+    scn, seed, duration = job
+    names, cfg = resolve_feature_names("all"), StageConfig()
+    with tempfile.TemporaryDirectory() as tmp:
+        bag = Path(tmp) / f"{scn.name}{seed}.mcap"
+        simulate(scn, seed, bag, duration=duration)
+        return dataset_from_truth(bag, names, preprocess_cfg=cfg.preprocess, segment_cfg=cfg.segment)
+
+
+def build_torso(out: Path, duration: float = 20.0, jobs: int = 1) -> PersonModel:
+    """Simulate (plain runs and runs with extra trunks), label by truth, train and save the ``torso`` model.
+
+    ``jobs`` > 1 simulates the runs in that many processes; the datasets are joined in run order, so the
+    model's bytes do not depend on it (tested)."""
     from pomona.sim.scenario import load_scenario
 
     names = resolve_feature_names("all")
@@ -85,12 +99,15 @@ def build_torso(out: Path, duration: float = 20.0) -> PersonModel:
     runs += [(trunk_scenario(seed), seed) for seed in TRUNK_SEEDS]
     runs += [(trunk_scenario(seed, overrides=(f"robot.follow_distance={d}",)), seed)
              for seed, d in RANGE_SEEDS.items()]
-    parts = []
-    with tempfile.TemporaryDirectory() as tmp:
-        for scn, seed in runs:
-            bag = Path(tmp) / f"{scn.name}{seed}.mcap"
-            simulate(scn, seed, bag, duration=duration)
-            parts.append(dataset_from_truth(bag, names, preprocess_cfg=cfg.preprocess, segment_cfg=cfg.segment))
+    job_list = [(scn, seed, duration) for scn, seed in runs]
+    if jobs > 1:
+        import multiprocessing as mp
+        from concurrent.futures import ProcessPoolExecutor
+
+        with ProcessPoolExecutor(min(jobs, len(job_list)), mp_context=mp.get_context("spawn")) as pool:
+            parts = list(pool.map(_run_dataset, job_list))
+    else:
+        parts = [_run_dataset(job) for job in job_list]
     data = SegmentDataset.concat(parts)
     source = (f"pomona sim citrus-following seeds {TORSO_SEEDS}, citrus-following + {TRUNKS_PER_RUN} trunks "
               f"({TRUNK_DIAMETER[0]:g}–{TRUNK_DIAMETER[1]:g} m) seeds {TRUNK_SEEDS}, the same with the robot "
@@ -124,9 +141,10 @@ def main() -> None:
     ap.add_argument("--out", type=Path, default=SHIPPED_DIR)
     ap.add_argument("--real-data", type=Path, default=Path(__file__).resolve().parents[3].parent / "shared" / "data" / "real")
     ap.add_argument("--only", choices=("torso", "legs"), help="build one of the two")
+    ap.add_argument("--jobs", type=int, default=1, help="simulate the torso runs in this many processes")
     args = ap.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
-    for name, fn in (("torso", lambda p: build_torso(p)), ("legs", lambda p: build_legs(p, args.real_data))):
+    for name, fn in (("torso", lambda p: build_torso(p, jobs=args.jobs)), ("legs", lambda p: build_legs(p, args.real_data))):
         if args.only and name != args.only:
             continue
         m = fn(args.out / f"{name}.npz")
