@@ -133,3 +133,31 @@ def test_error_is_a_pomona_and_lookup_error():
     from pomona.errors import PomonaError
 
     assert issubclass(TfLookupError, PomonaError) and issubclass(TfLookupError, LookupError)
+
+
+def test_latest_time_is_the_oldest_newest_dynamic_sample(buf):
+    """odom → laser is known up to 2 s (its one dynamic edge); static-only chains always; unknown frames never."""
+    assert buf.latest_time("odom", "laser") == 2 * S
+    assert buf.latest_time("laser", "map") == 2 * S  # either direction, through the static map → odom
+    assert buf.latest_time("base_link", "laser") == 2**63 - 1  # static only
+    assert buf.latest_time("odom", "odom") == 2**63 - 1
+    assert buf.latest_time("odom", "camera") is None
+    buf.add(Transform(5 * S, "odom", "base_link", yaw_pose(3, 0, 0, np.pi / 2)))
+    buf.add(Transform(1 * S, "base_link", "arm", yaw_pose(0, 0, 1, 0.0)))
+    assert buf.latest_time("odom", "laser") == 5 * S
+    assert buf.latest_time("odom", "arm") == 1 * S  # the arm's edge is the older one
+
+
+def test_prune_keeps_the_sample_before_the_cut_and_the_answers_after_it(buf):
+    """Ten more samples; pruning before 6.5 s drops those older than the 6 s one; lookups from 6 s on are unchanged."""
+    for k in range(3, 13):
+        buf.add(Transform(k * S, "odom", "base_link", yaw_pose(k, 0, 0, np.pi / 2)))
+    before = [buf.lookup("odom", "laser", int(t * S)).position for t in (6.0, 6.5, 9.25, 12.0)]
+    assert buf.prune(int(6.5 * S)) == 5  # 0, 2, 3, 4 and 5 s: all before the 6 s sample
+    assert buf.time_range("base_link") == (6 * S, 12 * S)
+    after = [buf.lookup("odom", "laser", int(t * S)).position for t in (6.0, 6.5, 9.25, 12.0)]
+    np.testing.assert_allclose(after, before, atol=1e-12)
+    with pytest.raises(TfLookupError, match="before the buffered range"):
+        buf.lookup("odom", "laser", 5 * S)
+    assert buf.prune(int(6.5 * S)) == 0
+    assert buf.lookup("base_link", "laser").position[0] == pytest.approx(0.5)  # static edges are never pruned

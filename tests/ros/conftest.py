@@ -23,14 +23,30 @@ if not OK and (ROOT / ".venv" / ".ros-unavailable").is_file():
     WHY += "; the install said: " + (ROOT / ".venv" / ".ros-unavailable").read_text().strip()[-300:]
 
 
+def _tf2_available() -> tuple[bool, str]:
+    """Whether ``tf2_msgs`` (built by pomona ros build-tf2: no wheel exists) imports, and why not."""
+    try:
+        from tf2_msgs.msg import TFMessage  # noqa: F401
+    except Exception as exc:  # noqa: BLE001 — any failure means the same: no /tf here
+        why = f"{type(exc).__name__}: {exc}"
+        if (ROOT / ".venv" / ".tf2-unavailable").is_file():
+            why += "; the build said: " + (ROOT / ".venv" / ".tf2-unavailable").read_text().strip()[-300:]
+        return False, why
+    return True, ""
+
+
+TF2_OK, TF2_WHY = _tf2_available() if OK else (False, "")
+
+
 def pytest_collection_modifyitems(config, items):
-    """Skip the tests marked ``ros``, with the reason, when rclpy cannot be imported."""
-    if OK:
-        return
+    """Skip the tests marked ``ros``, with the reason, when rclpy cannot be imported; ``tf2`` ones without tf2_msgs."""
     skip = pytest.mark.skip(reason=f"ROS 2 wheels not installed: {WHY}")
+    skip_tf = pytest.mark.skip(reason=f"tf2_msgs not built (pomona ros build-tf2): {TF2_WHY}")
     for item in items:
-        if item.get_closest_marker("ros") is not None:
+        if not OK and item.get_closest_marker("ros") is not None:
             item.add_marker(skip)
+        elif OK and not TF2_OK and item.get_closest_marker("tf2") is not None:
+            item.add_marker(skip_tf)
 
 
 @pytest.fixture(scope="session", autouse=True)

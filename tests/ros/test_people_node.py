@@ -133,6 +133,110 @@ def test_node_tracks_in_odom_equal_the_offline_cli_on_a_moving_robot(rclpy_conte
     assert {m.header.frame_id for _, m in peer.got["people/tracks"]} == {"laser"}
 
 
+def _tf_feeder(peer: Peer, bag, scans):
+    """Publish the recording's /tf_static once (latched) and return ``feed(i)``: its /tf up to just after scan i."""
+    from pomona.io import to_ros
+    from pomona.io.reader import open_recording
+    from pomona.ros.wire import encode
+
+    with open_recording(bag) as rec:
+        dynamic = list(rec.transforms("/tf"))
+        static = list(rec.transforms("/tf_static"))
+    peer.pubs["/tf_static"].publish(encode(to_ros.tf_message(static), "tf2_msgs/msg/TFMessage"))
+    raw = [(tf.stamp_ns, encode(to_ros.tf_message([tf]), "tf2_msgs/msg/TFMessage")) for tf in dynamic]
+    j = 0
+
+    def feed(i):  # as a robot's TF broadcaster: every transform stamped up to just after this scan
+        nonlocal j
+        while j < len(raw) and raw[j][0] <= scans[i][1].stamp_ns + 30_000_000:
+            peer.pubs["/tf"].publish(raw[j][1])
+            j += 1
+        peer.spin_until(lambda: False, 0.01)
+
+    return feed
+
+
+@pytest.mark.tf2
+def test_node_tracks_from_tf_equal_the_offline_cli_fixed_frame(rclpy_context, people_node, follow_bag):
+    """`fixed_frame:=odom`: the scan frame's pose from live /tf + /tf_static (latched); the node's rows equal
+    `pomona people track --fixed-frame odom`'s, and its odom tracks are in `odom`."""
+    peer = Peer()
+    people_node(peer, {"fixed_frame": "odom"}, model="torso")
+    peer.publisher("scan", "sensor_msgs/msg/LaserScan")
+    peer.publisher("/tf", "tf2_msgs/msg/TFMessage", "tf")
+    peer.publisher("/tf_static", "tf2_msgs/msg/TFMessage", "latched")
+    for t in ("people/tracks", "people/tracks_odom"):
+        peer.collect(t, "geometry_msgs/msg/PoseArray")
+    peer.collect("people/markers", "visualization_msgs/msg/MarkerArray")
+    scans = recorded_scans(follow_bag, "/scan")
+    assert peer.wait_matched("scan") and peer.wait_matched("/tf") and peer.wait_matched("/tf_static")
+    lockstep(peer, "scan", scans[:-1], "people/markers", extra=_tf_feeder(peer, follow_bag, scans))
+    want = offline_rows(follow_bag, "--model", "torso", "--scan-topic", "/scan", "--fixed-frame", "odom")
+    want = [r for r in want if int(r[0]) <= scans[-2][1].stamp_ns]
+    got = node_rows(peer)
+    assert len(want) > 20 and got == want  # the same lookups as offline: the same rows, to the last digit
+    assert {m.header.frame_id for _, m in peer.got["people/tracks_odom"]} == {"odom"}
+    assert len(peer.got["people/tracks_odom"]) == len(scans) - 1
+
+
+@pytest.mark.tf2
+def test_node_takes_the_laser_mount_from_tf_static_with_odometry(rclpy_context, people_node, follow_bag):
+    """Odometry without a `mount` parameter: the base → laser mount (here 0.3 m ahead, 0.05 m left, 0.1 rad) comes
+    from the latched /tf_static; the rows equal the offline odometry poses composed with that mount."""
+    from pomona.geometry import quat_from_euler
+    from pomona.io import to_ros
+    from pomona.io.reader import open_recording
+    from pomona.ros.wire import encode
+    from pomona.tracking.pipeline import PeopleTracker
+    from pomona.tracking.poses import odometry_poses
+    from pomona.types import Pose3D, Transform
+
+    mount = np.array([0.3, 0.05, 0.1])
+    peer = Peer()
+    node = people_node(peer, {"odom_topic": "odom"}, model="torso")
+    peer.publisher("scan", "sensor_msgs/msg/LaserScan")
+    peer.publisher("odom", "nav_msgs/msg/Odometry")
+    peer.publisher("/tf_static", "tf2_msgs/msg/TFMessage", "latched")
+    peer.collect("people/tracks", "geometry_msgs/msg/PoseArray")
+    peer.collect("people/markers", "visualization_msgs/msg/MarkerArray")
+    scans, odom = recorded_scans(follow_bag, "/scan"), recorded_odometry(follow_bag, "/odom")
+    assert peer.wait_matched("scan") and peer.wait_matched("odom") and peer.wait_matched("/tf_static")
+    tf = Transform(0, "base_link", "laser", Pose3D([mount[0], mount[1], 1.1], quat_from_euler(0.0, 0.0, mount[2])),
+                   static=True)
+    peer.pubs["/tf_static"].publish(encode(to_ros.tf_message([tf]), "tf2_msgs/msg/TFMessage"))
+    assert peer.spin_until(lambda: node.input.tf is not None and node.input.tf.version > 0, 5.0)
+    j = 0
+
+    def feed_odometry(i):
+        nonlocal j
+        while j < len(odom) and odom[j][1].stamp_ns <= scans[i][1].stamp_ns + 30_000_000:
+            peer.pubs["odom"].publish(odom[j][0])
+            j += 1
+        peer.spin_until(lambda: False, 0.01)
+
+    lockstep(peer, "scan", scans[:-1], "people/markers", extra=feed_odometry)
+    np.testing.assert_allclose(node.input.poses.mount, mount, atol=1e-12)
+    with open_recording(follow_bag) as rec:  # offline: the recording's odometry, composed with the same mount
+        series = odometry_poses(rec, "/odom", "laser")
+    series.mount = mount
+    ref, want = PeopleTracker("torso"), []
+    for _, scan in scans[:-1]:
+        frame = ref.update(scan, series.at(scan.stamp_ns))
+        want += [(str(scan.stamp_ns), str(t.id), t.x, t.y) for t in frame.confirmed(scan_frame=True)]
+    got = node_rows(peer)
+    assert len(want) > 20 and len(got) == len(want)
+    for a, b in zip(got, want):
+        assert a[:2] == b[:2] and abs(float(a[2]) - b[2]) < 2e-4 and abs(float(a[3]) - b[3]) < 2e-4
+
+
+def test_fixed_frame_refuses_odometry_and_a_mount_parameter(rclpy_context, people_node):
+    """`fixed_frame` with `odom_topic`, or with a `mount`, is refused at start with the reason."""
+    for params, match in (({"fixed_frame": "odom", "odom_topic": "odom"}, "not both"),
+                          ({"fixed_frame": "odom", "mount": "[0.1,0.0,0.0]"}, "leave mount unset")):
+        with pytest.raises(ValueError, match=match):
+            people_node(Peer(), params, model="torso")
+
+
 def test_child_process_node_qos_parameters_and_bad_messages(node_log_dir, follow_bag, tmp_path, rclpy_context):
     """`pomona ros people --params-file …` in its own process: sensor-data QoS on `scan`, the parameters from the
     file, bad scans logged and dropped without the node dying, a clean exit on SIGINT."""

@@ -104,3 +104,36 @@ def check() -> None:
     typer.echo(f"ROS 2 front ends available: {where}, "
                f"RMW {os.environ.get('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp (default)')}, "
                f"ROS_DOMAIN_ID {os.environ.get('ROS_DOMAIN_ID', '0')}")
+    from pomona.ros.runtime import RosUnavailable
+    from pomona.ros.wire import rclpy_type
+
+    try:
+        rclpy_type("tf2_msgs/msg/TFMessage")
+        typer.echo("/tf and /tf_static: available (tf2_msgs)")
+    except RosUnavailable:
+        typer.echo("/tf and /tf_static: unavailable (no tf2_msgs; `pomona ros build-tf2` builds it): "
+                   "poses from odometry, the laser mount from parameters")
+
+
+@app.command("build-tf2")
+@clean_errors
+def build_tf2() -> None:
+    """Generate and build the message package tf2_msgs (no wheel exists) into this environment, for /tf.
+
+    Runs the packaged build_tf2_msgs.sh on this Python's environment (sys.prefix): pip installs the pinned
+    ament_cmake / rosidl generator wheels, then CMake builds TFMessage's C type supports and Python class
+    (about 10 s; needs cmake, a C/C++ compiler and the Python headers). Does nothing when tf2_msgs works."""
+    import subprocess
+    import sys
+
+    from pomona.ros.runtime import ros_available
+
+    ok, why = ros_available()
+    if not ok:
+        typer.echo(f"install the ROS 2 wheels first (pip install 'pomona[ros]'): {why}", err=True)
+        raise typer.Exit(1)
+    if sys.prefix == sys.base_prefix:
+        typer.echo("not in a virtual environment: build-tf2 installs into a venv's prefix only", err=True)
+        raise typer.Exit(1)
+    script = Path(__file__).resolve().parents[1] / "ros" / "tf2_build" / "build_tf2_msgs.sh"
+    raise typer.Exit(subprocess.call(["bash", str(script), sys.prefix]))

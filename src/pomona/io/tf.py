@@ -130,7 +130,64 @@ class TfBuffer:
         t = edge.arrays()[0]
         return int(t[0]), int(t[-1])
 
+    def latest_time(self, target_frame: str, source_frame: str) -> int | None:
+        """The newest stamp at which ``target_frame`` → ``source_frame`` can be looked up without extrapolating.
+
+        That is the oldest of the newest samples of the dynamic edges between them (tf2's "time 0");
+        ``2**63 - 1`` when every edge is static; ``None`` for unknown or unconnected frames. A live
+        scan stamped at or before it has its final pose (:class:`pomona.ros.tf_poses.LiveTfPoses`).
+        """
+        try:
+            up_s, up_t = self._path_edges(target_frame.lstrip("/"), source_frame.lstrip("/"))
+        except TfLookupError:
+            return None
+        edges = up_s + up_t
+        lasts = [int(self._edges[f].arrays()[0][-1]) for f in edges if not self._edges[f].static]
+        return min(lasts) if lasts else 2**63 - 1
+
+    def clear_dynamic(self) -> None:
+        """Forget every dynamic edge (a live stream started again); the static tree stays."""
+        self._edges = {child: e for child, e in self._edges.items() if e.static}
+
+    def prune(self, before_ns: int) -> int:
+        """Drop dynamic samples older than ``before_ns``, keeping the newest one before it (a live buffer stays
+        bounded and a lookup at ``before_ns`` still interpolates); return how many were dropped."""
+        dropped = 0
+        for edge in self._edges.values():
+            if edge.static or len(edge.stamps) < 2:
+                continue
+            t = edge.arrays()[0]
+            k = int(np.searchsorted(t, int(before_ns), side="right")) - 1  # newest sample at or before before_ns
+            if k <= 0:
+                continue
+            order = np.argsort(np.asarray(edge.stamps, dtype=np.int64), kind="stable")
+            keep = order[k:]
+            edge.stamps = [edge.stamps[i] for i in keep]
+            edge.poses = [edge.poses[i] for i in keep]
+            edge._arrays = None
+            dropped += k
+        return dropped
+
     # ------------------------------------------------------------ queries
+    def _path_edges(self, target: str, source: str) -> tuple[list[str], list[str]]:
+        """The child frames of the edges from ``source`` and from ``target`` up to their common ancestor
+        (:class:`TfLookupError` for unknown or unconnected frames)."""
+        if target == source:
+            return [], []
+        known = self.frames()
+        for name in (target, source):
+            if name not in known:
+                listed = ", ".join(known) if known else "(none)"
+                raise TfLookupError(f"unknown frame {name!r}; known frames: {listed}")
+        up_s, up_t = self._chain(source), self._chain(target)
+        common = next((f for f in up_s if f in set(up_t)), None)
+        if common is None:
+            raise TfLookupError(
+                f"frames {source!r} and {target!r} are not connected "
+                f"({source!r} is under root {up_s[-1]!r}, {target!r} under root {up_t[-1]!r})"
+            )
+        return up_s[: up_s.index(common)], up_t[: up_t.index(common)]
+
     def _chain(self, frame: str) -> list[str]:
         """``[frame, parent, grandparent, …, root]``."""
         chain = [frame]
@@ -176,20 +233,7 @@ class TfBuffer:
         target, source = target_frame.lstrip("/"), source_frame.lstrip("/")
         if target == source:
             return np.eye(4)
-        known = self.frames()
-        for name in (target, source):
-            if name not in known:
-                listed = ", ".join(known) if known else "(none)"
-                raise TfLookupError(f"unknown frame {name!r}; known frames: {listed}")
-        up_s, up_t = self._chain(source), self._chain(target)
-        common = next((f for f in up_s if f in set(up_t)), None)
-        if common is None:
-            raise TfLookupError(
-                f"frames {source!r} and {target!r} are not connected "
-                f"({source!r} is under root {up_s[-1]!r}, {target!r} under root {up_t[-1]!r})"
-            )
-        edges_s = up_s[: up_s.index(common)]  # child frames from source up to (excluding) common
-        edges_t = up_t[: up_t.index(common)]
+        edges_s, edges_t = self._path_edges(target, source)
         if stamp_ns is None:
             stamp_ns = self._latest_common(edges_s + edges_t)
         stamp_ns = int(stamp_ns)

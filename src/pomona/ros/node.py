@@ -53,13 +53,16 @@ def topic_name(topic: str) -> str:
 
 
 def qos(kind: str) -> Any:
-    """The rclpy QoS profile for ``sensor`` (best effort), ``reliable`` or ``latched`` (transient local)."""
+    """The rclpy QoS profile for ``sensor`` (best effort), ``reliable``, ``latched`` (transient local) or ``tf``
+    (tf2_ros's listener: reliable, volatile, depth 100)."""
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 
     if kind == "sensor":
         return qos_profile_sensor_data
     if kind == "reliable":
         return QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+    if kind == "tf":
+        return QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
     if kind == "latched":
         return QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
     raise ValueError(f"unknown QoS kind {kind!r}")

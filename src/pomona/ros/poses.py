@@ -148,6 +148,10 @@ class PoseGate:
         self.poses.add(od)
         return self._ready()
 
+    def resolve(self) -> list[tuple[Any, np.ndarray | None, float]]:
+        """The scans whose pose is now final (after new transforms arrived)."""
+        return self._ready()
+
     def expire(self, now_s: float) -> list[tuple[Any, np.ndarray | None, float]]:
         """Resolve the scans that waited longer than the tolerance (clipped pose or None)."""
         out = self._ready()

@@ -1,4 +1,4 @@
-"""A node's scan input: LaserScan (+ odometry, + ``/tf_static``) → ``handle(scan, pose)``, as offline.
+"""A node's scan input: LaserScan (+ odometry and ``/tf_static``, or ``/tf``) → ``handle(scan, pose)``, as offline.
 
 Parameters (declared on the node):
 
@@ -11,6 +11,10 @@ Parameters (declared on the node):
 ``mount``           ``[0, 0, 0]``      base → laser ``x, y, yaw`` (m, rad) when the odometry's child
                                        frame is not the scan frame; ``/tf_static`` replaces an
                                        all-zero mount where ``tf2_msgs`` is installed
+``fixed_frame``     ``""``             instead of odometry: the scan frame's pose in this frame
+                                       (``odom``) from ``/tf`` + ``/tf_static``, as ``--fixed-frame``
+                                       offline (:mod:`pomona.ros.tf_poses`); a scan waits up to
+                                       ``odom_tolerance`` for the transforms after its stamp
 ==================  =================  ===============================================================
 
 The pose rule is the offline one (:mod:`pomona.ros.poses`); a scan that fails the
@@ -31,6 +35,7 @@ from pomona.io.convert import odometry_from_msg
 from pomona.ros.checks import ScanIntake, invalid_fraction
 from pomona.ros.node import PomonaNode
 from pomona.ros.poses import LivePoses, PoseGate, TfMount
+from pomona.ros.tf_poses import LiveTfPoses
 from pomona.types import LaserScan
 
 Handler = Callable[[LaserScan, "np.ndarray | None", int], None]  # scan, pose, arrival (node clock, ns)
@@ -51,14 +56,25 @@ class ScanInput:
         if mount.shape != (3,) or not np.isfinite(mount).all():
             raise ValueError(f"parameter mount must be three finite numbers x, y, yaw, got {mount.tolist()}")
         self.mount_param = mount
-        self.poses = LivePoses(tol) if self.odom_topic else None
+        fixed = p("fixed_frame", "", "work in this frame, the scan frame looked up in /tf + /tf_static "
+                  "(like --fixed-frame offline; '' = odometry or a static sensor)")
+        if fixed and self.odom_topic:
+            raise ValueError(f"give odom_topic ({self.odom_topic!r}) or fixed_frame ({fixed!r}), not both")
+        if fixed and mount.any():
+            raise ValueError("with fixed_frame the base → laser mount comes from /tf_static: leave mount unset")
+        self.tf_poses = LiveTfPoses(fixed, tol) if fixed else None
+        self.poses = self.tf_poses or (LivePoses(tol) if self.odom_topic else None)
         self.gate = PoseGate(self.poses)
         self.tf = None
         self._child = ""  # the odometry's child frame (base_frame when it gives none)
         self._mount_key: tuple | None = None  # what the mount was last derived from
         self.processed = 0
         ros.subscribe(self.scan_topic, "sensor_msgs/msg/LaserScan", self._on_scan, "sensor")
-        if self.poses is not None:
+        if self.tf_poses is not None:  # needs tf2_msgs (pomona ros build-tf2): RosUnavailable names it
+            ros.subscribe("/tf", "tf2_msgs/msg/TFMessage", self._on_tf, "tf")
+            ros.subscribe("/tf_static", "tf2_msgs/msg/TFMessage", self._on_tf_static, "latched")
+            ros.timer(0.05, self._expire)
+        elif self.poses is not None:
             ros.subscribe(self.odom_topic, "nav_msgs/msg/Odometry", self._on_odom, "sensor")
             self._subscribe_tf_static()
             ros.timer(0.05, self._expire)
@@ -85,8 +101,26 @@ class ScanInput:
                 return found
         return self.mount_param if self.mount_param.any() else None
 
+    def _on_tf(self, msg) -> None:
+        restarts = self.tf_poses.restarts
+        try:
+            self.tf_poses.add_message(msg, static=False)
+        finally:
+            if self.tf_poses.restarts != restarts:
+                self.ros.log.warning("/tf went back more than 1 s (a clock reset or a replay started again): "
+                                     "the dynamic transforms start anew")
+            self._run(self.gate.resolve())
+
+    def _on_tf_static(self, msg) -> None:
+        try:
+            self.tf_poses.add_message(msg, static=True)
+        finally:
+            self._run(self.gate.resolve())
+
     def _on_scan(self, msg) -> None:
         scan = self.intake.take(msg)
+        if self.tf_poses is not None and not self.tf_poses.scan_frame:
+            self.tf_poses.scan_frame = self.intake.first.frame_id
         bad = invalid_fraction(scan)
         if bad > 0.5:
             self.ros.warn("invalid beams", f"{bad:.0%} of the beams of a scan on {self.scan_topic} are invalid "
@@ -110,6 +144,8 @@ class ScanInput:
     def _update_mount(self) -> None:
         """Derive the mount once both the first scan and an odometry message (its child frame) are known, and again
         only when what it depends on changes (the child frame, a new ``/tf_static``), not on every message."""
+        if self.tf_poses is not None:  # the TF lookup includes the mount
+            return
         if self.poses is None or self.intake.first is None or not (self._child or self.poses.newest_ns is not None):
             return
         key = (self._child, self.intake.first.frame_id, None if self.tf is None else self.tf.version)
@@ -123,13 +159,19 @@ class ScanInput:
     def _run(self, ready) -> None:
         for scan, pose, arrived_s in ready:
             if self.poses is not None and pose is None:
-                self.ros.drop(self.scan_topic, f"no odometry pose within {self.poses.tolerance_ns * 1e-9:g} s of the scan")
+                self.ros.drop(self.scan_topic, self._no_pose_reason(scan))
                 continue
             self.processed += 1
             try:
                 self.handle(scan, pose, int(round(arrived_s * 1e9)))
             except Exception as exc:  # noqa: BLE001 — one scan's failure must not lose the others or the node
                 self.ros.drop(self.scan_topic, f"{type(exc).__name__}: {exc}")
+
+    def _no_pose_reason(self, scan) -> str:
+        if self.tf_poses is None:
+            return f"no odometry pose within {self.poses.tolerance_ns * 1e-9:g} s of the scan"
+        return (f"no TF {self.tf_poses.frame} -> {scan.frame_id} at the scan's stamp (waited "
+                f"{self.tf_poses.tolerance_ns * 1e-9:g} s; TF known for: {', '.join(self.tf_poses.buffer.frames()) or 'no frame'})")
 
     @property
     def frame(self) -> str:

@@ -36,8 +36,9 @@ def rclpy_type(msgtype: str) -> Any:
     try:
         return getattr(importlib.import_module(f"{pkg}.{kind}"), name)
     except (ImportError, AttributeError) as exc:
-        raise RosUnavailable(f"the ROS 2 message type {msgtype} is not installed ({exc}); "
-                             f"it comes with the ros-jazzy-{pkg.replace('_', '-')} wheel") from None
+        where = ("there is no wheel: build it with `pomona ros build-tf2`" if pkg == "tf2_msgs"
+                 else f"it comes with the ros-jazzy-{pkg.replace('_', '-')} wheel")
+        raise RosUnavailable(f"the ROS 2 message type {msgtype} is not installed ({exc}); {where}") from None
 
 
 def decode(data: bytes | memoryview, msgtype: str) -> Any:
