@@ -7,12 +7,16 @@ rclpy peer publishes the scans over Fast DDS (loopback):
 * **in the node**: the node's own time per scan (decode, checks, pipeline, messages,
   publishing), which it logs when it stops;
 * **latency**: one scan at a time (lockstep), from ``publish()`` to the arrival of the
-  node's last message for that scan, with the result topics subscribed (``people``) and
+  node's last message for that scan (taken as the peer's callback starts; the peer keeps
+  the bytes undecoded, so its own decoding of the earlier messages is not counted), with the result topics subscribed (``people``) and
   with the MarkerArray too, as a viewer would (``people+markers``; a topic nobody
   subscribes to is not serialised); beside it the **offline** time of the same
   pipeline object on the same scans in this process (``PeopleTracker.update`` /
-  ``Follower.on_scan``, the same code the node runs); the difference is what ROS adds:
-  deserialising, the checks, serialising and publishing the results, and DDS both ways;
+  ``Follower.on_scan``, the same code the node runs), and that object's own time *in the
+  node* (the node logs it, :meth:`pomona.ros.node.PomonaNode.pipeline`); the latency minus
+  the pipeline in the node is what ROS adds — deserialising, the checks, serialising and
+  publishing the results, and DDS both ways — measured in one process at one time (the
+  same pipeline in two processes differs by ± 0.2 ms on this shared machine);
 * **sustained rate**: the scans published at a fixed rate, 300 per rate; the highest
   rate at which the node answered every scan (sensor-data QoS: best effort, depth 5,
   so a node that falls behind loses scans).
@@ -132,16 +136,12 @@ class _Drop:
 
 def frontend_ms(scans, pause_s: float = 0.002) -> tuple[float, float]:
     """Median ms per scan in this process, paced like lockstep: the offline tracker alone, and with the people node's
-    front end around it (decode, checks, conversion, building and serialising the results), without DDS."""
+    front end around it (decode, checks, conversion, the results written as CDR, markers included), without DDS."""
+    from pomona.io.cdr_writer import string_cdr
     from pomona.ros.checks import ScanIntake
-    from pomona.ros.wire import decode, encode
-    from pomona.tracking.outputs import TOPICS, write_track_messages
+    from pomona.ros.wire import decode
+    from pomona.tracking.messages_cdr import track_messages_cdr
     from pomona.tracking.pipeline import PeopleTracker
-
-    class Encode:
-        def write(self, topic, stamp_ns, msg) -> None:
-            if topic != "/scan":
-                encode(msg, TOPICS[topic])
 
     out = []
     for front in (False, True):
@@ -152,7 +152,8 @@ def frontend_ms(scans, pause_s: float = 0.002) -> tuple[float, float]:
             if front:
                 s = intake.take(decode(raw, "sensor_msgs/msg/LaserScan"))
                 f = tracker.update(s, None)
-                write_track_messages(Encode(), s, f, f.confirmed(), with_scan=False)
+                track_messages_cdr(f, f.confirmed())
+                string_cdr(f"present {f.counts.present} unique {f.counts.unique}")
             else:
                 tracker.update(scan, None)
             ts.append(time.perf_counter() - t)
@@ -170,19 +171,21 @@ def highest_rate(rates: dict[int, float]) -> int:
     return best
 
 
-def node_side_ms(log: str) -> float:
-    """The node's own median time per scan (decode + handling), from the line it logs at shutdown."""
+def node_side_ms(log: str) -> tuple[float, float]:
+    """The node's own median time per scan (decode + handling) and its pipeline object's alone, from the line it
+    logs at shutdown."""
     import re
 
     m = re.search(r"time per message .*?scan ([0-9.]+) /", log)
-    return float(m.group(1)) if m else float("nan")
+    p = re.search(r"pipeline ([0-9.]+) /", log)
+    return (float(m.group(1)) if m else float("nan")), (float(p.group(1)) if p else float("nan"))
 
 
 def _node_peer(kind: str, model: str, log_dir: Path, executor: str):
     """Start ``pomona ros <kind>`` and a peer subscribed to its outputs; return (process, peer, answer topic)."""
     proc = start_node([kind.split("+")[0], "--model", model, "--executor", executor], log_dir)
     try:
-        peer = connected_peer(log_dir, dict(OUTPUTS[kind]), name="bench_peer", timeout=60.0)
+        peer = connected_peer(log_dir, dict(OUTPUTS[kind]), name="bench_peer", timeout=60.0, keep_raw=True)
     except AssertionError:
         stop_node(proc)
         raise
@@ -190,7 +193,7 @@ def _node_peer(kind: str, model: str, log_dir: Path, executor: str):
     return proc, peer, OUTPUTS[kind][-1][0]
 
 
-def node_run(kind: str, model: str, scans, log_dir: Path, executor: str = "events") -> tuple[np.ndarray, dict, float]:
+def node_run(kind: str, model: str, scans, log_dir: Path, executor: str = "events") -> tuple[np.ndarray, dict, tuple]:
     """Latencies (ms) in lockstep and the node's own ms per scan then (one node process), and the answered
     fraction per publishing rate (a second one)."""
     proc, peer, answer = _node_peer(kind, model, log_dir, executor)
@@ -206,7 +209,7 @@ def node_run(kind: str, model: str, scans, log_dir: Path, executor: str = "event
     finally:
         peer.destroy()
         stop_node(proc)
-    inside = node_side_ms((log_dir / "node.log").read_text())
+    inside = node_side_ms((log_dir / "node.log").read_text())  # (whole handling, pipeline alone), medians
     proc, peer, answer = _node_peer(kind, model, log_dir, executor)
     try:
         rates = {}
@@ -247,21 +250,22 @@ def main() -> None:
           f"(+{front - alone:.2f} ms: decode, checks, results built and serialised, markers included)")
     if args.frontend_only:
         return
-    print("| node | executor | data | scans | offline median / p99 (ms) | in the node, median (ms) | "
-          "publish → result median / p99 (ms) | added median (ms) | DDS + rclpy floor median (ms) | "
-          "added beyond the floor (ms) | highest rate with no drop (Hz) |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    print("| node | executor | data | scans | offline median / p99 (ms) | pipeline in the node, median (ms) | "
+          "in the node, median (ms) | publish → result median / p99 (ms) | added over the pipeline in the node (ms) | "
+          "added over offline (ms) | DDS + rclpy floor median (ms) | highest rate with no drop (Hz) |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     for executor in args.executors:
         for bag in args.bags:
             scans = recorded_scans(LEG / bag, "/training_scan") * args.repeat
             floor = float(np.median(echo_ms(executor, scans)))
             for kind in args.nodes:
                 off = offline_ms(kind.split("+")[0], "legs", [s for _, s in scans])
-                lat, rates, inside = node_run(kind, "legs", scans, tmp, executor)
+                lat, rates, (inside, pipe) = node_run(kind, "legs", scans, tmp, executor)
                 added = float(np.median(lat) - np.median(off))
+                added_here = float(np.median(lat) - pipe)
                 print(f"| {kind} | {executor} | {bag} | {len(scans)} | {np.median(off):.2f} / {np.percentile(off, 99):.2f} | "
-                      f"{inside:.2f} | {np.median(lat):.2f} / {np.percentile(lat, 99):.2f} | {added:.2f} | {floor:.2f} | "
-                      f"{added - floor:.2f} | {highest_rate(rates)} "
+                      f"{pipe:.2f} | {inside:.2f} | {np.median(lat):.2f} / {np.percentile(lat, 99):.2f} | "
+                      f"**{added_here:.2f}** | {added:.2f} | {floor:.2f} | {highest_rate(rates)} "
                       f"({', '.join(f'{hz}: {f:.0%}' for hz, f in rates.items())}) |", flush=True)
     rclpy.shutdown()
 

@@ -42,11 +42,16 @@ class Peer:
         self.pubs[topic] = pub
         return pub
 
-    def collect(self, topic: str, msgtype: str, kind: str = "reliable", on_msg: Callable[[Any], None] | None = None) -> None:
-        """Collect ``(monotonic arrival, rosbags message)`` of ``topic`` in ``self.got[topic]``."""
+    def collect(self, topic: str, msgtype: str, kind: str = "reliable", on_msg: Callable[[Any], None] | None = None,
+                *, keep_raw: bool = False) -> None:
+        """Collect ``(monotonic arrival, rosbags message)`` of ``topic`` in ``self.got[topic]``.
+
+        The arrival is taken as the callback starts, before decoding; ``keep_raw`` keeps the CDR bytes undecoded
+        (a latency benchmark must not count this peer's own decoding of earlier messages against the node)."""
         def cb(data: bytes) -> None:
-            msg = decode(data, msgtype)
-            self.got[topic].append((time.perf_counter(), msg))
+            t = time.perf_counter()
+            msg = data if keep_raw else decode(data, msgtype)
+            self.got[topic].append((t, msg))
             if on_msg is not None:
                 on_msg(msg)
 
@@ -76,15 +81,16 @@ class Peer:
 
 
 def connected_peer(log_dir: Path, outputs: dict[str, str], inputs: dict[str, str] | None = None,
-                   name: str = "pomona_test_peer", timeout: float = 30.0) -> Peer:
+                   name: str = "pomona_test_peer", timeout: float = 30.0, keep_raw: bool = False) -> Peer:
     """A peer for a node started with :func:`start_node`: raw publishers on ``inputs`` (default: ``scan``,
     sensor-data QoS), collectors on ``outputs``; returned once the node publishes the first output and has
-    subscribed every input (the node's log is the assertion message when it does not)."""
+    subscribed every input (the node's log is the assertion message when it does not); ``keep_raw``: see
+    :meth:`Peer.collect`."""
     peer = Peer(name)
     for topic, msgtype in (inputs or {"scan": "sensor_msgs/msg/LaserScan"}).items():
         peer.publisher(topic, msgtype)
     for topic, msgtype in outputs.items():
-        peer.collect(topic, msgtype)
+        peer.collect(topic, msgtype, keep_raw=keep_raw)
     first = next(iter(outputs))
     assert peer.wait_publishers(first, 1, timeout), (log_dir / "node.log").read_text()
     for topic in peer.pubs:

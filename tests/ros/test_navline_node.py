@@ -258,3 +258,30 @@ def test_stream_intake_applies_the_offline_rules_per_message():
     imu.orientation.w = 0.0
     with pytest.raises(ValueError, match="not a unit quaternion"):
         intake.imu(imu)
+
+
+@pytest.mark.tf2
+def test_node_takes_the_lever_arm_from_tf_static(rolling_bag, rclpy_context):
+    """`lever_arm` left at zero: the latched /tf_static of the recording (base_link → laser_mount) sets it."""
+    from pomona.io import to_ros
+    from pomona.io.reader import open_recording
+    from pomona.ros.navline import NavLineNode
+    from pomona.ros.wire import encode
+
+    path, _, lever, _ = rolling_bag
+    assert np.abs(lever).sum() > 0.1  # a real offset, so the test can fail
+    with open_recording(path) as rec:
+        static = list(rec.transforms("/tf_static"))
+    peer = Peer()
+    node = NavLineNode(overrides=overrides())
+    peer.executor.add_node(node.ros.node)
+    try:
+        assert not node.asm.lever_arm.any()
+        peer.publisher("/tf_static", "tf2_msgs/msg/TFMessage", "latched")
+        assert peer.wait_matched("/tf_static", 1, 10.0)
+        peer.pubs["/tf_static"].publish(encode(to_ros.tf_message(static), "tf2_msgs/msg/TFMessage"))
+        assert peer.spin_until(lambda: node.asm.lever_arm.any(), 5.0)
+        np.testing.assert_allclose(node.asm.lever_arm, lever, atol=1e-12)
+    finally:
+        node.ros.destroy()
+        peer.destroy()

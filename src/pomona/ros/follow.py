@@ -70,7 +70,7 @@ class FollowNode:
         from pomona.viz.scene_msgs import target_point
 
         self.follower.tick(arrived_ns)
-        step = self.follower.on_scan(scan, pose, arrived_ns)
+        step = self.ros.pipeline(self.follower.on_scan, scan, pose, arrived_ns)
         self._publish_command(step.command)
         if step.target_xy is not None:
             self.ros.write("/follow/target", scan.stamp_ns, target_point(

@@ -81,6 +81,7 @@ class PomonaNode:
         self.received: Counter[str] = Counter()
         #: seconds per handled message (decode + handler), per topic, the last 10,000
         self.handle_s: dict[str, deque[float]] = {}
+        self.pipeline_s: deque[float] = deque(maxlen=10_000)  # the offline pipeline object's own time per scan
         self._pubs: dict[str, tuple[Any, str, bool]] = {}
         self._warned: dict[str, float] = {}
         # the pipelines' warnings (a tracker reset on a clock jump …) go to the ROS log, from any thread
@@ -196,9 +197,18 @@ class PomonaNode:
 
         A topic nobody subscribes to is not serialised (latched topics always are, for late subscribers).
         """
-        entry = self._pubs.get(topic)
-        if entry is not None and (entry[2] or entry[0].get_subscription_count() > 0):
+        if self.wants(topic):
+            entry = self._pubs[topic]
             entry[0].publish(encode(msg, entry[1]))
+
+    def wants(self, topic: str) -> bool:
+        """Whether a message on ``topic`` would go anywhere: added, and latched or subscribed."""
+        entry = self._pubs.get(topic)
+        return entry is not None and (entry[2] or entry[0].get_subscription_count() > 0)
+
+    def publish_cdr(self, topic: str, data: bytes) -> None:
+        """Publish already serialised CDR ``data`` on ``topic`` (added) — :mod:`pomona.io.cdr_writer`'s bytes."""
+        self._pubs[topic][0].publish(data)
 
     def flush(self, topic: str, timeout_s: float = 0.5) -> bool:
         """Wait until the subscribers acknowledged what was published on ``topic`` (before the node goes away)."""
@@ -211,12 +221,24 @@ class PomonaNode:
         """The node's clock (ROS time: sim time under ``use_sim_time``) in nanoseconds."""
         return int(self.node.get_clock().now().nanoseconds)
 
+    def pipeline(self, fn: Callable[..., Any], *args: Any) -> Any:
+        """``fn(*args)`` — the offline pipeline object's step (``PeopleTracker.update``, ``Follower.on_scan``) —
+        timed into ``pipeline_s``: what the front end adds is a message's handling time minus this, in one process."""
+        t0 = time.perf_counter()
+        try:
+            return fn(*args)
+        finally:
+            self.pipeline_s.append(time.perf_counter() - t0)
+
     def timing_summary(self) -> str:
-        """``topic: median / p99 ms over n`` of the handled messages, for the log at shutdown."""
+        """``topic: median / p99 ms over n`` of the handled messages (and the pipeline's own), for the log at shutdown."""
         import numpy as np
 
         parts = [f"{t} {1e3 * np.median(v):.2f} / {1e3 * np.percentile(v, 99):.2f} ms over {len(v)}"
                  for t, v in sorted(self.handle_s.items()) if v]
+        if self.pipeline_s:
+            v = self.pipeline_s
+            parts.append(f"pipeline {1e3 * np.median(v):.2f} / {1e3 * np.percentile(v, 99):.2f} ms over {len(v)}")
         return "; ".join(parts)
 
     def destroy(self) -> None:

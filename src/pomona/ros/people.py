@@ -2,7 +2,8 @@
 
 The node runs :class:`~pomona.tracking.pipeline.PeopleTracker` — the object
 ``pomona people track`` runs over a recording — one ``update(scan, pose)`` per scan,
-and publishes the messages of the offline MCAP (:func:`pomona.tracking.outputs.write_track_messages`):
+and publishes the messages of the offline MCAP (:func:`pomona.tracking.outputs.write_track_messages`;
+serialised directly by :mod:`pomona.tracking.messages_cdr`, the same bytes), each only when subscribed:
 
 =========================  ================================  ==========================================
 topic                      type                              content
@@ -28,7 +29,7 @@ import numpy as np
 
 from pomona.ros.node import PomonaNode
 from pomona.ros.scans import ScanInput
-from pomona.tracking.outputs import TOPICS, track_poses, write_track_messages
+from pomona.tracking.outputs import TOPICS, track_rows
 from pomona.types import LaserScan
 
 NAME = "pomona_people"
@@ -56,17 +57,22 @@ class PeopleNode:
                      + (f" in the frame of {self.input.odom_topic}" if self.input.odom_topic else " (static sensor)"))
 
     def on_scan(self, scan: LaserScan, pose: np.ndarray | None, arrived_ns: int = 0) -> None:
-        """Track one scan and publish its results (``arrived_ns`` unused: tracking goes by the scan's stamp)."""
-        from pomona.io import to_ros
-        from pomona.io.typestore import get_typestore
+        """Track one scan and publish its results (``arrived_ns`` unused: tracking goes by the scan's stamp).
 
-        frame = self.tracker.update(scan, pose)
-        write_track_messages(self.ros, scan, frame, frame.confirmed(scan_frame=True), with_scan=False)
-        types = get_typestore().types
-        if pose is not None:
-            header = to_ros.header_msg(max(int(frame.stamp_ns), 0), self.input.frame)
-            self.ros.write("/people/tracks_odom", frame.stamp_ns, types["geometry_msgs/msg/PoseArray"](
-                header=header, poses=track_poses(frame.confirmed(scan_frame=False))))
-        c = frame.counts
-        self.ros.write("/people/counts", frame.stamp_ns, types["std_msgs/msg/String"](
-            data=f"present {c.present} unique {c.unique}"))
+        The messages are those of the offline MCAP (:func:`~pomona.tracking.outputs.write_track_messages`), written
+        as CDR directly (:mod:`pomona.tracking.messages_cdr`, byte-equal) and only for topics someone subscribes."""
+        from pomona.io.cdr_writer import pose_array_cdr, string_cdr
+        from pomona.tracking.messages_cdr import track_messages_cdr
+
+        ros = self.ros
+        frame = ros.pipeline(self.tracker.update, scan, pose)
+        tracks = frame.confirmed(scan_frame=True)
+        for topic, data in track_messages_cdr(frame, tracks, ros.wants("/people/markers")).items():
+            if ros.wants(topic):
+                ros.publish_cdr(topic, data)
+        if pose is not None and ros.wants("/people/tracks_odom"):
+            ros.publish_cdr("/people/tracks_odom", pose_array_cdr(
+                max(int(frame.stamp_ns), 0), self.input.frame, track_rows(frame.confirmed(scan_frame=False))))
+        if ros.wants("/people/counts"):
+            c = frame.counts
+            ros.publish_cdr("/people/counts", string_cdr(f"present {c.present} unique {c.unique}"))

@@ -101,67 +101,98 @@ def write_track_messages(sink, scan: LaserScan, frame: TrackFrame, tracks, *, wi
     """Write one scan's messages to ``sink`` (a :class:`~pomona.io.writer.BagWriter` or anything with its ``write``).
 
     ``/scan``, ``/people/detections``, ``/people/tracks`` (the confirmed ``tracks``, scan
-    frame, heading along the velocity) and ``/people/markers``; the MCAP output, the
-    ROS 2 node (:mod:`pomona.ros.people`) and the live view build them here, once.
+    frame, heading along the velocity) and ``/people/markers``; the MCAP output and the live
+    view build them here, once; the ROS 2 node (:mod:`pomona.ros.people`) writes the same
+    content as CDR bytes directly (:mod:`pomona.tracking.messages_cdr`, tested equal).
     ``with_scan=False`` leaves out ``/scan`` (the node does not publish its input again).
     """
     from pomona.io import to_ros
     from pomona.io.typestore import get_typestore
-    from pomona.types import Pose3D
 
     types = get_typestore().types
     stamp = max(int(frame.stamp_ns), 0)
     header = to_ros.header_msg(stamp, frame.frame_id)
     if with_scan:
         sink.write("/scan", stamp, to_ros.laserscan_msg(scan))
-    det_poses = [to_ros.pose_msg(Pose3D(np.array([x, y, 0.0]))) for x, y, _ in frame.detections]
-    sink.write("/people/detections", stamp, types["geometry_msgs/msg/PoseArray"](header=header, poses=det_poses))
-    sink.write("/people/tracks", stamp, types["geometry_msgs/msg/PoseArray"](header=header, poses=track_poses(tracks)))
-    sink.write("/people/markers", stamp, _markers(types, header, tracks, frame))
+    sink.write("/people/detections", stamp, _pose_array(types, header, detection_rows(frame)))
+    sink.write("/people/tracks", stamp, _pose_array(types, header, track_rows(tracks)))
+    sink.write("/people/markers", stamp, _markers(types, header, marker_specs(tracks, frame)))
 
 
-def track_poses(tracks) -> list:
-    """Pose messages of ``tracks``: position, heading along the velocity."""
-    from pomona.io import to_ros
-    from pomona.types import Pose3D
+def detection_rows(frame: TrackFrame) -> list[tuple[float, ...]]:
+    """Pose rows ``x, y, z, qx, qy, qz, qw`` of this scan's detections (scan frame, no heading)."""
+    return [(float(x), float(y), 0.0, 0.0, 0.0, 0.0, 1.0) for x, y, _ in frame.detections]
 
+
+def track_rows(tracks) -> list[tuple[float, ...]]:
+    """Pose rows ``x, y, z, qx, qy, qz, qw`` of ``tracks``: position, heading along the velocity."""
     out = []
     for t in tracks:
         yaw = float(np.arctan2(t.vy, t.vx))
         q = np.array([0.0, 0.0, np.sin(yaw / 2), np.cos(yaw / 2)])
-        out.append(to_ros.pose_msg(Pose3D(np.array([t.x, t.y, 0.0]), q)))
+        q = q / float(np.linalg.norm(q))  # as Pose3D normalises it
+        out.append((float(t.x), float(t.y), 0.0, *map(float, q)))
     return out
 
 
-def _markers(types, header, tracks, frame: TrackFrame):
-    """MarkerArray: per track a cylinder, its id and a velocity arrow; one text with the counts."""
+def track_poses(tracks) -> list:
+    """Pose messages of ``tracks``: position, heading along the velocity."""
+    return _poses(track_rows(tracks))
+
+
+def _poses(rows) -> list:
+    from pomona.io.typestore import get_typestore
+
+    types = get_typestore().types
+    Pose, Point, Quat = (types["geometry_msgs/msg/Pose"], types["geometry_msgs/msg/Point"],
+                         types["geometry_msgs/msg/Quaternion"])
+    return [Pose(position=Point(x=r[0], y=r[1], z=r[2]), orientation=Quat(x=r[3], y=r[4], z=r[5], w=r[6])) for r in rows]
+
+
+def _pose_array(types, header, rows):
+    return types["geometry_msgs/msg/PoseArray"](header=header, poses=_poses(rows))
+
+
+#: one marker's content: namespace, id, type, position, quaternion, scale, colour (r, g, b, a), text, line points
+MarkerSpec = tuple[str, int, int, tuple, tuple, tuple, tuple, str, tuple]
+MARKER_LIFETIME_NS = 300_000_000
+_IDENTITY = (0.0, 0.0, 0.0, 1.0)
+
+
+def marker_specs(tracks, frame: TrackFrame) -> list[MarkerSpec]:
+    """Per track a cylinder (type 3), its id (text, 9) and a velocity arrow (0, two points); one text with the counts."""
+    out: list[MarkerSpec] = []
+    for t in tracks:
+        rgb = tuple(float(c) for c in _colour(t.id))
+        x, y = float(t.x), float(t.y)
+        out.append(("tracks", t.id, 3, (x, y, 0.5), _IDENTITY, (0.5, 0.5, 1.0), (*rgb, 0.6), "", ()))
+        out.append(("ids", t.id, 9, (x, y, 1.2), _IDENTITY, (0.0, 0.0, 0.3), (1.0, 1.0, 1.0, 1.0), f"{t.id}", ()))
+        out.append(("velocity", t.id, 0, (0.0, 0.0, 0.0), _IDENTITY, (0.05, 0.1, 0.1), (*rgb, 1.0), "",
+                    ((x, y, 0.5), (x + float(t.vx), y + float(t.vy), 0.5))))
+    c = frame.counts
+    out.append(("counts", 0, 9, (0.0, 0.0, 2.0), _IDENTITY, (0.0, 0.0, 0.4), (1.0, 1.0, 0.2, 1.0),
+                f"present {c.present}  unique {c.unique}", ()))
+    return out
+
+
+def _markers(types, header, specs: list[MarkerSpec]):
+    """MarkerArray of :func:`marker_specs` as rosbags messages."""
     M = types["visualization_msgs/msg/Marker"]
     Point, Vec, Color = types["geometry_msgs/msg/Point"], types["geometry_msgs/msg/Vector3"], types["std_msgs/msg/ColorRGBA"]
-    from pomona.io import to_ros
-    from pomona.types import Pose3D
-
-    Duration = types["builtin_interfaces/msg/Duration"]
-    life = Duration(sec=0, nanosec=300_000_000)
-
-    def marker(ns, mid, kind, pose, scale, color, text="", points=()):
-        return M(header=header, ns=ns, id=mid, type=kind, action=0, pose=to_ros.pose_msg(pose), scale=Vec(x=scale[0], y=scale[1], z=scale[2]),
-                 color=Color(r=color[0], g=color[1], b=color[2], a=color[3]), lifetime=life, frame_locked=False,
-                 points=list(points), colors=[], texture_resource="", texture=types["sensor_msgs/msg/CompressedImage"](
-                     header=header, format="", data=np.zeros(0, np.uint8)),
-                 uv_coordinates=[], text=text, mesh_resource="", mesh_file=types["visualization_msgs/msg/MeshFile"](
-                     filename="", data=np.zeros(0, np.uint8)), mesh_use_embedded_materials=False)
-
+    Pose, Quat = types["geometry_msgs/msg/Pose"], types["geometry_msgs/msg/Quaternion"]
+    life = types["builtin_interfaces/msg/Duration"](sec=0, nanosec=MARKER_LIFETIME_NS)
     out = []
-    for t in tracks:
-        rgb = _colour(t.id)
-        out.append(marker("tracks", t.id, 3, Pose3D(np.array([t.x, t.y, 0.5])), (0.5, 0.5, 1.0), (*rgb, 0.6)))
-        out.append(marker("ids", t.id, 9, Pose3D(np.array([t.x, t.y, 1.2])), (0.0, 0.0, 0.3), (1.0, 1.0, 1.0, 1.0), f"{t.id}"))
-        tip = Point(x=t.x + t.vx, y=t.y + t.vy, z=0.5)
-        out.append(marker("velocity", t.id, 0, Pose3D(), (0.05, 0.1, 0.1), (*rgb, 1.0),
-                          points=(Point(x=t.x, y=t.y, z=0.5), tip)))
-    c = frame.counts
-    out.append(marker("counts", 0, 9, Pose3D(np.array([0.0, 0.0, 2.0])), (0.0, 0.0, 0.4), (1.0, 1.0, 0.2, 1.0),
-                      f"present {c.present}  unique {c.unique}"))
+    for ns, mid, kind, pos, quat, scale, color, text, points in specs:
+        out.append(M(header=header, ns=ns, id=mid, type=kind, action=0,
+                     pose=Pose(position=Point(x=pos[0], y=pos[1], z=pos[2]),
+                               orientation=Quat(x=quat[0], y=quat[1], z=quat[2], w=quat[3])),
+                     scale=Vec(x=scale[0], y=scale[1], z=scale[2]),
+                     color=Color(r=color[0], g=color[1], b=color[2], a=color[3]), lifetime=life, frame_locked=False,
+                     points=[Point(x=p[0], y=p[1], z=p[2]) for p in points], colors=[], texture_resource="",
+                     texture=types["sensor_msgs/msg/CompressedImage"](header=header, format="", data=np.zeros(0, np.uint8)),
+                     uv_coordinates=[], text=text, mesh_resource="",
+                     mesh_file=types["visualization_msgs/msg/MeshFile"](filename="", data=np.zeros(0, np.uint8)),
+                     mesh_use_embedded_materials=False))
     return types["visualization_msgs/msg/MarkerArray"](markers=out)
 
 
