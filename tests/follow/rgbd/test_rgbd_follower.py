@@ -202,3 +202,19 @@ def test_a_frame_that_raises_leaves_the_command_at_zero():
     with pytest.raises(InputError):
         fol.on_frame(small, POSE, 9 * DT + LATENCY)
     assert fol.command.is_zero and fol.tick(9 * DT + LATENCY + 1).is_zero
+
+
+@pytest.mark.parametrize("late_ns, words", [(400_000_000, "0.43 s old at its arrival"),
+                                            (-300_000_000, "stamped 0.27 s after its arrival")])
+def test_a_frame_too_old_or_from_the_future_is_a_failsafe(late_ns, words):
+    """A frame received 0.43 s after its stamp (a stalled driver) or 0.27 s before it (clocks disagree), beyond
+    max_frame_age_s 0.25 s: zero command, the lock not fed; the next fresh frames recover as after any fail-safe."""
+    fol, _ = make()
+    solids = person(3.5, 0.0)
+    start(fol, solids)
+    drive(fol, solids, 8)
+    assert fol.config.max_frame_age_s == 0.25
+    f, _ = frame(solids, 8 * DT)
+    s = fol.on_frame(f, POSE, 8 * DT + LATENCY + late_ns).step
+    assert s.state is State.FAILSAFE and s.command.is_zero and words in s.reason
+    assert [o.step.state for o in drive(fol, solids, 3, k0=9)] == [State.FAILSAFE, State.FAILSAFE, State.FOLLOW]

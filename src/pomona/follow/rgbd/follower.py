@@ -90,8 +90,9 @@ class RgbdFollower:
             self.command = STOPPED
         return self.command
 
-    def _input_problem(self, frame: RgbdFrame) -> str:
-        """Why this frame cannot be trusted: a clock jump or a depth image without any valid pixel ('' if none)."""
+    def _input_problem(self, frame: RgbdFrame, received_ns: int) -> str:
+        """Why this frame cannot be trusted: a clock jump, a frame too old (or from the future) at its arrival, or a
+        depth image without any valid pixel ('' if none)."""
         last, self._last_stamp = self._last_stamp, frame.stamp_ns
         if last is not None:
             step = (frame.stamp_ns - last) * 1e-9
@@ -101,6 +102,10 @@ class RgbdFollower:
                 self.path.clear()
                 self._coast = None
                 return f"frame clock jumped by {step:+.3f} s"
+        age = (int(received_ns) - frame.stamp_ns) * 1e-9
+        if abs(age) > self.config.max_frame_age_s:  # what the camera saw is not where things are now
+            return (f"frame is {age:.2f} s old at its arrival" if age > 0 else
+                    f"frame is stamped {-age:.2f} s after its arrival (camera and robot clocks disagree)")
         if frame.valid_depth_fraction == 0.0:
             return "the depth image has no valid pixel (blinded or disconnected depth sensor)"
         return ""
@@ -122,7 +127,7 @@ class RgbdFollower:
         cfg = self.config.follow
         pose = np.zeros(3) if base_pose is None else np.asarray(base_pose, float)
         self._clock_events = []
-        problem = self._input_problem(frame)
+        problem = self._input_problem(frame, received_ns)
         if problem:
             st = RgbdLockStatus(self.lock.status, events=[problem] + self._clock_events)
         else:
