@@ -49,6 +49,20 @@ def lockstep(peer: Peer, topic: str, scans, wait_topic: str, extra=None) -> None
         assert peer.spin_until(lambda: len(peer.got[wait_topic]) > i, 5.0), f"no answer to scan {i}"
 
 
+def _odometry_feeder(peer: Peer, odom, scans):
+    """``feed(i)``: every odometry message stamped up to just after scan i, as a robot would send them."""
+    j = 0
+
+    def feed(i):
+        nonlocal j
+        while j < len(odom) and odom[j][1].stamp_ns <= scans[i][1].stamp_ns + 30_000_000:
+            peer.pubs["odom"].publish(odom[j][0])
+            j += 1
+        peer.spin_until(lambda: False, 0.01)
+
+    return feed
+
+
 @pytest.fixture
 def people_node(rclpy_context):
     """An in-process people node factory (parameters as ``--ros-args -p``), spun by the test's peer."""
@@ -113,16 +127,7 @@ def test_node_tracks_in_odom_equal_the_offline_cli_on_a_moving_robot(rclpy_conte
     peer.collect("people/markers", "visualization_msgs/msg/MarkerArray")
     scans, odom = recorded_scans(follow_bag, "/scan"), recorded_odometry(follow_bag, "/odom")
     assert peer.wait_matched("scan") and peer.wait_matched("odom")
-    j = 0
-
-    def feed_odometry(i):  # every odometry message stamped up to just after this scan, as a robot would send them
-        nonlocal j
-        while j < len(odom) and odom[j][1].stamp_ns <= scans[i][1].stamp_ns + 30_000_000:
-            peer.pubs["odom"].publish(odom[j][0])
-            j += 1
-        peer.spin_until(lambda: False, 0.01)
-
-    lockstep(peer, "scan", scans[:-1], "people/markers", extra=feed_odometry)
+    lockstep(peer, "scan", scans[:-1], "people/markers", extra=_odometry_feeder(peer, odom, scans))
     want = offline_rows(follow_bag, "--model", "torso", "--scan-topic", "/scan", "--odom-topic", "/odom")
     want = [r for r in want if int(r[0]) <= scans[-2][1].stamp_ns]
     got = node_rows(peer)
@@ -205,16 +210,7 @@ def test_node_takes_the_laser_mount_from_tf_static_with_odometry(rclpy_context, 
                    static=True)
     peer.pubs["/tf_static"].publish(encode(to_ros.tf_message([tf]), "tf2_msgs/msg/TFMessage"))
     assert peer.spin_until(lambda: node.input.tf is not None and node.input.tf.version > 0, 5.0)
-    j = 0
-
-    def feed_odometry(i):
-        nonlocal j
-        while j < len(odom) and odom[j][1].stamp_ns <= scans[i][1].stamp_ns + 30_000_000:
-            peer.pubs["odom"].publish(odom[j][0])
-            j += 1
-        peer.spin_until(lambda: False, 0.01)
-
-    lockstep(peer, "scan", scans[:-1], "people/markers", extra=feed_odometry)
+    lockstep(peer, "scan", scans[:-1], "people/markers", extra=_odometry_feeder(peer, odom, scans))
     np.testing.assert_allclose(node.input.poses.mount, mount, atol=1e-12)
     with open_recording(follow_bag) as rec:  # offline: the recording's odometry, composed with the same mount
         series = odometry_poses(rec, "/odom", "laser")
