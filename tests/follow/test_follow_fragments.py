@@ -1,10 +1,10 @@
-"""BodyFragments: tracks kept within a torso's width of each other are one body; TargetLock ignores them as people."""
+"""BodyFragments: tracks that stay close and move together are one body; TargetLock ignores them as crossers."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from pomona.follow.fragments import FRAGMENT_DISTANCE, FRAGMENT_S, BodyFragments
+from pomona.follow.fragments import FRAGMENT_DISTANCE, FRAGMENT_S, OFFSET_DRIFT, BodyFragments
 from pomona.follow.target import TargetLock
 from tests.follow.synthetic import TARGET, VERIFIER, StubVerifier, track
 
@@ -13,48 +13,51 @@ POSE = np.zeros(3)
 SIG = np.array([0.4, 0.15, 100.0])
 
 
-def test_a_track_close_for_the_hold_time_is_a_fragment_and_parting_starts_over():
-    """0.25 m apart: a fragment only from 1.0 s on; once 0.6 m apart it is forgotten, and close again starts over."""
-    assert (FRAGMENT_DISTANCE, FRAGMENT_S) == (0.45, 1.0)
+def test_a_track_moving_with_another_is_its_fragment_after_the_hold_and_parting_starts_over():
+    """Track 2 walks 0.25 m beside track 1 at 1 m/s: a fragment from 1.0 s on; 0.6 m apart it is not, and back
+    beside it the hold starts again."""
+    assert (FRAGMENT_DISTANCE, FRAGMENT_S, OFFSET_DRIFT) == (0.45, 1.0, 0.25)
     bf = BodyFragments()
-    for t in range(0, 901, 100):
-        bf.update(t * MS, [track(1, 2.0, 0.0), track(2, 2.25, 0.0), track(3, 5.0, 0.0)])
-        assert bf.of(1, t * MS) == set()
-    bf.update(1000 * MS, [track(1, 2.0, 0.0), track(2, 2.25, 0.0), track(3, 5.0, 0.0)])
-    assert bf.of(1, 1000 * MS) == {2} and bf.of(2, 1000 * MS) == {1} and bf.of(3, 1000 * MS) == set()
-    bf.update(1100 * MS, [track(1, 2.0, 0.0), track(2, 2.6, 0.0)])
+    for k in range(0, 11):
+        t, x = k * 100 * MS, 2.0 + 0.1 * k
+        bf.update(t, [track(1, x, 0.0, 1.0), track(2, x + 0.2, 0.15, 1.0), track(3, 5.0, 3.0)])
+        assert bf.of(1, t) == (set() if k < 10 else {2}) and bf.of(3, t) == set()
+    assert bf.of(2, 1000 * MS) == {1}
+    bf.update(1100 * MS, [track(1, 3.1, 0.0), track(2, 3.7, 0.0)])
     assert bf.of(1, 1100 * MS) == set()
-    bf.update(1200 * MS, [track(1, 2.0, 0.0), track(2, 2.3, 0.0)])
-    assert bf.of(1, 2100 * MS) == set()  # close again since 1.2 s: 0.9 s
-    bf.update(2200 * MS, [track(1, 2.0, 0.0), track(2, 2.3, 0.0)])
-    assert bf.of(1, 2200 * MS) == {2}
+    for k in range(12, 22):
+        bf.update(k * 100 * MS, [track(1, 3.1, 0.0), track(2, 3.35, 0.0)])
+    assert bf.of(1, 2000 * MS) == set() and bf.of(1, 2200 * MS) == {2}  # close again from 1.2 s
 
 
-def test_a_person_walking_past_close_is_never_a_fragment():
-    """A crosser at 1 m/s passes within 0.45 m of a standing worker for under a second: never one body."""
-    bf = BodyFragments()
-    seen = set()
-    for k in range(40):
-        t = k * 100 * MS
-        bf.update(t, [track(1, 2.0, 0.0), track(2, 0.0 + 0.1 * k, 0.2, 1.0)])
-        seen |= bf.of(1, t)
-    assert seen == set()
+def test_a_person_passing_close_even_slowly_is_never_a_fragment():
+    """Walkers at 0.3, 0.4 and 1.2 m/s pass 0.2 m from a standing worker: their offset drifts, never one body."""
+    for speed in (0.3, 0.4, 1.2):
+        bf = BodyFragments()
+        seen = set()
+        for k in range(int(6 / (speed * 0.1))):
+            t = k * 100 * MS
+            bf.update(t, [track(1, 2.0, 0.0), track(2, -1.0 + speed * 0.1 * k, 0.2, speed)])
+            seen |= bf.of(1, t)
+        assert seen == set(), speed
 
 
-def test_a_track_gone_is_forgotten():
-    """A pair whose other track is deleted is dropped; one track alone has no fragments."""
+def test_tracks_gone_are_forgotten():
+    """A pair whose track is deleted is dropped; one track alone has no fragments."""
     bf = BodyFragments()
     for t in range(0, 1201, 100):
         bf.update(t * MS, [track(1, 2.0, 0.0), track(2, 2.2, 0.0)])
+    assert bf.of(1, 1200 * MS) == {2}
     bf.update(1300 * MS, [track(1, 2.0, 0.0)])
-    assert bf.of(1, 1300 * MS) == set() and bf.close_since == {}
+    assert bf.of(1, 1300 * MS) == set() and bf.pairs == {}
 
 
 def _worker_with_an_arm(stub) -> tuple[TargetLock, int]:
-    """Target 1 at (2, 0) with an arm track 2 at (2.25, 0.1) for 1.5 s (10 Hz); returns the lock and the last stamp."""
+    """Target 1 at (2, 0) alone at 0 s; an arm track 2 born at (2.25, 0.1) from 0.1 s on, for 1.5 s (10 Hz)."""
     tl = TargetLock(TARGET, stub, VERIFIER)
+    tl.update(0, [track(1, 2.0, 0.0, stamp_ns=0)], {1: SIG}, POSE)
     t = 0
-    for k in range(16):
+    for k in range(1, 17):
         t = k * 100 * MS
         tl.update(t, [track(1, 2.0, 0.0, stamp_ns=t), track(2, 2.25, 0.1, stamp_ns=t)], {1: SIG, 2: SIG}, POSE)
     return tl, t
@@ -68,8 +71,8 @@ def test_the_targets_own_fragment_stops_being_a_crosser_once_held():
     assert len(stub.learned) >= 5  # learnt again from the watch's end on
 
 
-def test_a_jumped_target_beside_its_own_fragment_is_re_identified():
-    """After a jump the candidate has its arm 0.25 m away: it is still clear of other people and is re-identified.
+def test_a_jumped_target_beside_its_own_fragment_is_re_identified_by_the_verifier():
+    """After a jump the candidate has its arm 0.25 m away: still clear of other people, so the verifier decides.
 
     Without the fragment rule the lock waited for a clear candidate until it gave up (orchard-follow 1.0 m/s seed 2)."""
     stub = StubVerifier(ready=True, accept=True)
@@ -80,19 +83,37 @@ def test_a_jumped_target_beside_its_own_fragment_is_re_identified():
         out.append(tl.update(t, [track(1, 2.0, 1.0, stamp_ns=t), track(2, 2.25, 1.1, stamp_ns=t)],
                              {1: SIG, 2: SIG}, POSE))
     assert out[0].status == "verifying" and out[0].trigger == "jump"
-    assert out[-1].status == "locked" and out[-1].target.id == 1
+    assert out[-1].status == "locked" and out[-1].target.id == 1 and stub.calls
 
 
-def test_a_real_second_person_beside_the_candidate_still_blocks():
-    """A person arriving 0.3 m from the jumped target (close for under a second) is not a fragment: no decision."""
+def test_a_fragment_does_not_make_the_candidate_alone_for_position_acceptance():
+    """The verifier rejects (distance 8 ≤ veto 9): 'where the target should be' needs the candidate alone or near;
+    1.0 m from the prediction with its fragment beside it, it is neither, so it is rejected, not accepted by position."""
+    stub = StubVerifier(ready=True, accept=True, distance=8.0)
+    tl, t0 = _worker_with_an_arm(stub)
+    assert tl.target_id == 1
+    stub.accept = False  # from the jump on, the signature does not match
+    out = []
+    for k in range(1, 4):
+        t = t0 + k * 100 * MS
+        out.append(tl.update(t, [track(1, 2.0, 1.0, stamp_ns=t), track(2, 2.25, 1.1, stamp_ns=t)],
+                             {1: SIG, 2: SIG}, POSE))
+    assert out[0].status == "verifying"
+    assert out[2].status == "lost" and "track 1 is not the target" in out[2].events[-1]
+
+
+def test_a_person_walking_past_the_candidate_still_blocks():
+    """A person walking past the jumped target at 0.4 m/s, within 0.8 m of it for 4 s: no decision meanwhile."""
     stub = StubVerifier(ready=True, accept=True)
     tl = TargetLock(TARGET, stub, VERIFIER)
     for k in range(16):
         t = k * 100 * MS
-        tl.update(t, [track(1, 2.0, 0.0, stamp_ns=t)], {1: SIG}, POSE)
+        tl.update(t, [track(1, 2.0, 0.0, stamp_ns=t), track(3, 0.0, 1.2, 0.4, stamp_ns=t)], {1: SIG}, POSE)
     statuses = []
-    for k in range(16, 24):
+    for k in range(16, 56):
         t = k * 100 * MS
-        statuses.append(tl.update(t, [track(1, 2.0, 1.0, stamp_ns=t), track(3, 2.3, 1.0, stamp_ns=t)],
+        x = 0.0 + 0.04 * (k - 16) + 1.2  # from 1.2 m to 2.8 m: within 0.8 m of (2, 1) from 1.2 to 2.8
+        statuses.append(tl.update(t, [track(1, 2.0, 1.0, stamp_ns=t), track(3, x, 1.1, 0.4, stamp_ns=t)],
                                   {1: SIG, 3: SIG}, POSE).status)
-    assert statuses == ["verifying"] * 8
+    # never decided while the passer is within 0.8 m (to x = 2.8 m, frame 38): verifying until max_wait_s, then lost
+    assert statuses[:30] == ["verifying"] * 30 and "locked" not in statuses[:38] and statuses[31] == "lost"

@@ -14,8 +14,8 @@
   crossing, starts a verification from where the target was going before it. The search
   then follows the target's course for up to 3 s: a look-alike defeats any
   signature, not the way the two walked. Tracks that have stayed within a torso's
-  width of the target for a second (:mod:`pomona.follow.fragments`: the worker's
-  arms, the canopy she picks in) are pieces of her body, not crossers;
+  width of the target for a second, moving with it (:mod:`pomona.follow.fragments`:
+  the worker's arms, the canopy she carries along), are pieces of her body, not crossers;
 * ``lost`` — the target's track was deleted or not updated for ``lost_after_s``
   (*disappearance*). The robot stops; the lock never moves to another person
   silently: a track appearing near where the target should be (*reappearance*)
@@ -210,7 +210,7 @@ class TargetLock:
                 self.last_xy, self.last_vel, self.last_ns = self._before_crossing
                 self.watching, self.trigger = False, "crossing"
             return
-        parts = self.fragments.of(t.id, stamp_ns)  # the worker's arms or the canopy around it: not a crosser
+        parts = self.fragments.of(t.id, stamp_ns)  # the worker's arms, the canopy she carries along: not a crosser
         crossing = any(o.id != t.id and o.id not in parts and not o.misses
                        and np.hypot(o.x - t.x, o.y - t.y) < CROSSING_DISTANCE for o in tracks)
         self.last_xy, self.last_vel, self.last_ns = t.position.copy(), t.velocity.copy(), stamp_ns
@@ -285,10 +285,10 @@ class TargetLock:
         parts = self.fragments.of(best.id, stamp_ns)  # pieces of the candidate's own body are not other people
         clear = all(np.hypot(o.x - best.x, o.y - best.y) >= CROSSING_DISTANCE for o in tracks
                     if o.id != best.id and o.id not in parts)
-        # the only (moving) person in the search area, as far as position can tell (POSITION_RADIUS)
-        body = np.array([t.id not in parts for t in live])
+        # the only (moving) person in the search area, as far as position can tell (POSITION_RADIUS): fragments count
+        # here — which of two tracks side by side is the worker is the verifier's to say, not position's
         self._alone = d[i] <= POSITION_RADIUS and int(
-            np.count_nonzero(moving & body & (d <= min(self._radius(stamp_ns), POSITION_RADIUS)))) == 1
+            np.count_nonzero(moving & (d <= min(self._radius(stamp_ns), POSITION_RADIUS)))) == 1
         return best, clear
 
     def _search(self, stamp_ns, tracks, events) -> None:
