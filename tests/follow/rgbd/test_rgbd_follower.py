@@ -150,8 +150,8 @@ def test_a_clock_jump_is_a_failsafe():
     solids = person(3.5, 0.0)
     start(fol, solids)
     drive(fol, solids, 5)
-    f, _ = frame(solids, 5 * DT + 5_000_000_000)  # the stamps jump 5 s ahead
-    s = fol.on_frame(f, POSE, 5 * DT + LATENCY).step
+    f, _ = frame(solids, 5 * DT + 5_000_000_000)  # the clock jumps 5 s ahead (the stamps and the arrival alike)
+    s = fol.on_frame(f, POSE, 5 * DT + 5_000_000_000 + LATENCY).step
     assert s.state is State.FAILSAFE and s.command.is_zero and "clock jumped by +5.0" in s.reason
     assert fol.lock.status != "locked"  # the target is not trusted across the jump
 
@@ -208,13 +208,27 @@ def test_a_frame_that_raises_leaves_the_command_at_zero():
                                             (-300_000_000, "stamped 0.27 s after its arrival")])
 def test_a_frame_too_old_or_from_the_future_is_a_failsafe(late_ns, words):
     """A frame received 0.43 s after its stamp (a stalled driver) or 0.27 s before it (clocks disagree), beyond
-    max_frame_age_s 0.25 s: zero command, the lock not fed; the next fresh frames recover as after any fail-safe."""
+    max_frame_age_s 0.2 s: zero command, the lock not fed; the next fresh frames recover as after any fail-safe."""
     fol, _ = make()
     solids = person(3.5, 0.0)
     start(fol, solids)
     drive(fol, solids, 8)
-    assert fol.config.max_frame_age_s == 0.25
+    assert fol.config.max_frame_age_s == 0.2
     f, _ = frame(solids, 8 * DT)
     s = fol.on_frame(f, POSE, 8 * DT + LATENCY + late_ns).step
     assert s.state is State.FAILSAFE and s.command.is_zero and words in s.reason
     assert [o.step.state for o in drive(fol, solids, 3, k0=9)] == [State.FAILSAFE, State.FAILSAFE, State.FOLLOW]
+
+
+def test_a_future_stamped_frame_does_not_reset_the_lock_by_moving_the_clock():
+    """A frame stamped 5 s ahead and refused for its age must not become the clock the next frame is measured
+    against (that would look like a backwards jump and drop the lock)."""
+    fol, _ = make()
+    solids = person(3.5, 0.0)
+    start(fol, solids)
+    drive(fol, solids, 8)
+    f, _ = frame(solids, 8 * DT + 5_000_000_000)
+    s = fol.on_frame(f, POSE, 8 * DT + LATENCY).step
+    assert s.state is State.FAILSAFE and "stamped 4.97 s after its arrival" in s.reason  # 5 s − the 30 ms latency
+    after = drive(fol, solids, 3, k0=9)
+    assert all("clock jumped" not in o.step.reason for o in after) and fol.lock.status == "locked"

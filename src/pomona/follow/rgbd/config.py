@@ -114,5 +114,6 @@ class RgbdFollowConfig(ConfigModel):
     reid: ReidSettings = Field(default_factory=ReidSettings)
     lock: RgbdLockConfig = Field(default_factory=RgbdLockConfig)
     refine: RefineConfig = Field(default_factory=RefineConfig)
-    max_frame_age_s: float = Field(0.25, gt=0, description="a frame received this long after its stamp (a stalled "
-                                   "driver, a backlog), or stamped this far in the future, is not acted on: fail-safe")
+    max_frame_age_s: float = Field(0.2, gt=0, description="a frame received this long after its stamp (a stalled "
+                                   "driver, a backlog), or stamped this far in the future, is not acted on: fail-safe "
+                                   "(the stale-input rule's 200 ms: nothing older is acted on)")

@@ -91,8 +91,12 @@ class RgbdFollower:
         return self.command
 
     def _input_problem(self, frame: RgbdFrame, received_ns: int) -> str:
-        """Why this frame cannot be trusted: a clock jump, a frame too old (or from the future) at its arrival, or a
-        depth image without any valid pixel ('' if none)."""
+        """Why this frame cannot be trusted: a frame too old (or from the future) at its arrival, a clock jump, or a
+        depth image without any valid pixel ('' if none). A frame refused for its age does not move the clock."""
+        age = (int(received_ns) - frame.stamp_ns) * 1e-9
+        if abs(age) > self.config.max_frame_age_s:  # what the camera saw is not where things are now
+            return (f"frame is {age:.2f} s old at its arrival" if age > 0 else
+                    f"frame is stamped {-age:.2f} s after its arrival (camera and robot clocks disagree)")
         last, self._last_stamp = self._last_stamp, frame.stamp_ns
         if last is not None:
             step = (frame.stamp_ns - last) * 1e-9
@@ -102,10 +106,6 @@ class RgbdFollower:
                 self.path.clear()
                 self._coast = None
                 return f"frame clock jumped by {step:+.3f} s"
-        age = (int(received_ns) - frame.stamp_ns) * 1e-9
-        if abs(age) > self.config.max_frame_age_s:  # what the camera saw is not where things are now
-            return (f"frame is {age:.2f} s old at its arrival" if age > 0 else
-                    f"frame is stamped {-age:.2f} s after its arrival (camera and robot clocks disagree)")
         if frame.valid_depth_fraction == 0.0:
             return "the depth image has no valid pixel (blinded or disconnected depth sensor)"
         return ""
