@@ -101,3 +101,28 @@ def test_a_real_bag_gives_the_same_bytes_scan_by_scan():
             assert track_messages_cdr(f, f.confirmed()) == want
             n += len(f.confirmed())
     assert n > 50
+
+
+def test_the_messages_are_the_ones_written_before_the_cdr_path():
+    """Golden bytes: three tracks (one with a 5-digit id, one still) and two detections give the sha256 that
+    ``write_track_messages`` gave before the content was shared with the CDR writer (2026-12-13 code) — so a change
+    of the messages' content cannot hide behind both paths changing together."""
+    import hashlib
+    from types import SimpleNamespace
+
+    frame = _Frame(1_700_000_000_123_456_789, "laser", [(1.5, -0.25, 0.9), (3.25, 2.0, 0.7)], 2, 5)
+    frame.counts = SimpleNamespace(present=2, unique=5)
+    tracks = [track(3, 1.5, -0.25, 0.5, 0.25), track(12, 3.25, 2.0), track(40961, -2.0, 0.75, -1.0, 0.0)]
+    offline, direct = hashlib.sha256(), hashlib.sha256()
+
+    class Sink:
+        def write(self, topic, stamp, msg):
+            offline.update(topic.encode())
+            offline.update(_ser(msg, TOPICS[topic]))
+
+    write_track_messages(Sink(), None, frame, tracks, with_scan=False)
+    for topic, data in track_messages_cdr(frame, tracks).items():
+        direct.update(topic.encode())
+        direct.update(data)
+    golden = "103cd82f3a4df28046ce317424a19cbcab89c9a7763a2e7071c5ec0e8ab1be2b"
+    assert offline.hexdigest() == golden and direct.hexdigest() == golden

@@ -24,15 +24,13 @@ if not OK and (ROOT / ".venv" / ".ros-unavailable").is_file():
 
 
 def _tf2_available() -> tuple[bool, str]:
-    """Whether ``tf2_msgs`` (built by pomona ros build-tf2: no wheel exists) imports, and why not."""
-    try:
-        from tf2_msgs.msg import TFMessage  # noqa: F401
-    except Exception as exc:  # noqa: BLE001 — any failure means the same: no /tf here
-        why = f"{type(exc).__name__}: {exc}"
-        if (ROOT / ".venv" / ".tf2-unavailable").is_file():
-            why += "; the build said: " + (ROOT / ".venv" / ".tf2-unavailable").read_text().strip()[-300:]
-        return False, why
-    return True, ""
+    """Whether ``tf2_msgs`` (built by pomona ros build-tf2: no wheel exists) works here, and why not."""
+    from pomona.ros.wire import tf2_available
+
+    ok, why = tf2_available()
+    if not ok and (ROOT / ".venv" / ".tf2-unavailable").is_file():
+        why += "; the build said: " + (ROOT / ".venv" / ".tf2-unavailable").read_text().strip()[-300:]
+    return ok, why
 
 
 TF2_OK, TF2_WHY = _tf2_available() if OK else (False, "")

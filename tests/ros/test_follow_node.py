@@ -66,7 +66,9 @@ def test_node_equals_the_offline_replay_under_sim_time(rclpy_context, follow_bag
         assert peer.spin_until(lambda: node.ros.now_ns() == scan.stamp_ns, 5.0)
         n = node.input.processed
         peer.pubs["scan"].publish(raw)
-        assert peer.spin_until(lambda: node.input.processed > n and len(peer.got["follow/state"]) > len(states), 5.0)
+        # every state the node has sent so far has arrived (the timer may send one between scans, too)
+        assert peer.spin_until(lambda: node.input.processed > n and len(peer.got["follow/state"])
+                               >= node.ros.sent["/follow/state"], 5.0)
         peer.spin_until(lambda: False, 0.003)
         states.append(peer.got["follow/state"][-1][1].data)
         commands.append((node.follower.command.v, node.follower.command.w))
@@ -95,6 +97,66 @@ def test_node_equals_the_offline_replay_under_sim_time(rclpy_context, follow_bag
     assert any(v != 0.0 for v, _ in commands)
     last = peer.got["cmd_vel"][-1][1]
     assert (last.linear.x, last.angular.z) == commands[-1]
+    node.ros.destroy()
+
+
+@pytest.mark.tf2
+def test_node_with_tf_equals_the_offline_replay_with_fixed_frame(rclpy_context, follow_bag):
+    """`fixed_frame:=odom`: the scan pose from live /tf + /tf_static (under sim time); per scan the node's target and
+    state give exactly the rows of `pomona follow replay --fixed-frame odom`."""
+    import rclpy
+
+    from pomona.io import to_ros
+    from pomona.io.reader import open_recording
+    from pomona.io.typestore import get_typestore
+    from pomona.ros.follow import FollowNode
+    from pomona.ros.wire import encode
+
+    rclpy.shutdown()
+    rclpy.init(args=["x", "--ros-args", "-p", "use_sim_time:=true", "-p", "fixed_frame:=odom"])
+    peer = Peer()
+    node = FollowNode(model="torso")
+    peer.executor.add_node(node.ros.node)
+    for topic, kind, qos in (("scan", "sensor_msgs/msg/LaserScan", "sensor"), ("/tf", "tf2_msgs/msg/TFMessage", "tf"),
+                             ("/tf_static", "tf2_msgs/msg/TFMessage", "latched"),
+                             ("/clock", "rosgraph_msgs/msg/Clock", "reliable")):
+        peer.publisher(topic, kind, qos)
+    peer.collect("follow/state", "std_msgs/msg/String")
+    peer.collect("follow/target", "geometry_msgs/msg/PointStamped")
+    assert peer.wait_matched("/clock") and peer.wait_matched("/tf") and peer.wait_matched("/tf_static")
+    T = get_typestore().types
+    with open_recording(follow_bag) as rec:
+        dynamic = [(tf.stamp_ns, encode(to_ros.tf_message([tf]), "tf2_msgs/msg/TFMessage")) for tf in rec.transforms("/tf")]
+        static = list(rec.transforms("/tf_static"))
+    peer.pubs["/tf_static"].publish(encode(to_ros.tf_message(static), "tf2_msgs/msg/TFMessage"))
+    scans, states, targets, j = recorded_scans(follow_bag, "/scan"), [], {}, 0
+    for raw, scan in scans[:-1]:
+        while j < len(dynamic) and dynamic[j][0] <= scan.stamp_ns + 30_000_000:
+            peer.pubs["/tf"].publish(dynamic[j][1])
+            j += 1
+        sec, nsec = divmod(scan.stamp_ns, 10**9)
+        peer.pubs["/clock"].publish(encode(T["rosgraph_msgs/msg/Clock"](clock=T["builtin_interfaces/msg/Time"](
+            sec=sec, nanosec=nsec)), "rosgraph_msgs/msg/Clock"))
+        assert peer.spin_until(lambda: node.ros.now_ns() == scan.stamp_ns, 5.0)
+        n = node.input.processed
+        peer.pubs["scan"].publish(raw)
+        # every state the node has sent so far has arrived (the timer may send one between scans, too)
+        assert peer.spin_until(lambda: node.input.processed > n and len(peer.got["follow/state"])
+                               >= node.ros.sent["/follow/state"], 5.0)
+        peer.spin_until(lambda: False, 0.003)
+        states.append(peer.got["follow/state"][-1][1].data)
+        for _, m in peer.got["follow/target"]:
+            targets[m.header.stamp.sec * 10**9 + m.header.stamp.nanosec] = m
+    out = Path(tempfile.mkdtemp()) / "t.csv"
+    res = CliRunner().invoke(app, ["follow", "replay", str(follow_bag), "--model", "torso", "--fixed-frame", "odom",
+                                   "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    want = list(csv.reader(open(out)))[1:len(scans)]
+    got = []
+    for (_, scan), state in zip(scans, states):
+        t = targets.get(scan.stamp_ns)
+        got.append([str(scan.stamp_ns), *(("", "") if t is None else (f"{t.point.x:.4f}", f"{t.point.y:.4f}")), state])
+    assert sum(1 for r in want if r[1]) > 20 and got == want
     node.ros.destroy()
 
 

@@ -16,8 +16,13 @@ def test_check_reports_tf_and_build_tf2_is_idempotent():
     res = CliRunner().invoke(app, ["ros", "check"])
     assert res.exit_code == 0, res.output
     assert "ROS 2 front ends available" in res.output and "/tf and /tf_static: available (tf2_msgs)" in res.output
-    res = CliRunner().invoke(app, ["ros", "build-tf2"])
-    assert res.exit_code == 0
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    pomona = Path(sys.executable).with_name("pomona")
+    out = subprocess.run([str(pomona), "ros", "build-tf2"], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0 and "tf2_msgs already installed" in out.stdout, out.stdout + out.stderr
 
 
 def test_a_missing_tf2_type_names_the_build_command():

@@ -98,3 +98,17 @@ def test_bad_transforms_are_refused_and_a_replay_restart_clears_the_dynamic_tree
 def test_a_fixed_frame_is_required():
     with pytest.raises(ValueError, match="fixed frame"):
         LiveTfPoses("/")
+
+
+def test_a_future_dated_edge_from_another_publisher_does_not_restart_the_tree():
+    """A localiser stamps map → odom 1.5 s ahead (nav2's transform_tolerance); odom → base_link at 50 Hz goes on:
+    no restart, the scans keep their poses. Only an edge going back against its own newest sample restarts."""
+    live = LiveTfPoses("odom")
+    live.scan_frame = "laser"
+    live.add_message(_msg(_tf(0, "base_link", "laser", 0.5, static=True)), static=True)
+    for k in range(100):
+        t = k * 20_000_000
+        live.add_message(_msg(_tf(t, "odom", "base_link", k * 0.01)), static=False)
+        if k % 25 == 0:
+            live.add_message(_msg(_tf(t + 1_500_000_000, "map", "odom", 0.0)), static=False)
+    assert live.restarts == 0 and live.ready(1_900_000_000) and live.at(1_000_000_000) is not None

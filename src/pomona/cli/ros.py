@@ -104,14 +104,13 @@ def check() -> None:
     typer.echo(f"ROS 2 front ends available: {where}, "
                f"RMW {os.environ.get('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp (default)')}, "
                f"ROS_DOMAIN_ID {os.environ.get('ROS_DOMAIN_ID', '0')}")
-    from pomona.ros.runtime import RosUnavailable
-    from pomona.ros.wire import rclpy_type
+    from pomona.ros.wire import tf2_available
 
-    try:
-        rclpy_type("tf2_msgs/msg/TFMessage")
+    tf_ok, tf_why = tf2_available()
+    if tf_ok:
         typer.echo("/tf and /tf_static: available (tf2_msgs)")
-    except RosUnavailable:
-        typer.echo("/tf and /tf_static: unavailable (no tf2_msgs; `pomona ros build-tf2` builds it): "
+    else:
+        typer.echo(f"/tf and /tf_static: unavailable ({tf_why}; `pomona ros build-tf2` builds tf2_msgs): "
                    "poses from odometry, the laser mount from parameters")
 
 
@@ -122,7 +121,9 @@ def build_tf2() -> None:
 
     Runs the packaged build_tf2_msgs.sh on this Python's environment (sys.prefix): pip installs the pinned
     ament_cmake / rosidl generator wheels, then CMake builds TFMessage's C type supports and Python class
-    (about 10 s; needs cmake, a C/C++ compiler and the Python headers). Does nothing when tf2_msgs works."""
+    (about 8 s; needs cmake, a C/C++ compiler and the Python headers). Does nothing when tf2_msgs works. In a
+    source checkout, pip keeps to its constraints/ros.txt (unless PIP_CONSTRAINT is set)."""
+    import os
     import subprocess
     import sys
 
@@ -136,4 +137,8 @@ def build_tf2() -> None:
         typer.echo("not in a virtual environment: build-tf2 installs into a venv's prefix only", err=True)
         raise typer.Exit(1)
     script = Path(__file__).resolve().parents[1] / "ros" / "tf2_build" / "build_tf2_msgs.sh"
-    raise typer.Exit(subprocess.call(["bash", str(script), sys.prefix]))
+    env = dict(os.environ)
+    pins = Path(__file__).resolve().parents[3] / "constraints" / "ros.txt"
+    if pins.is_file():
+        env.setdefault("PIP_CONSTRAINT", str(pins))
+    raise typer.Exit(subprocess.call(["bash", str(script), sys.prefix], env=env))

@@ -141,9 +141,8 @@ class TfBuffer:
             up_s, up_t = self._path_edges(target_frame.lstrip("/"), source_frame.lstrip("/"))
         except TfLookupError:
             return None
-        edges = up_s + up_t
-        lasts = [int(self._edges[f].arrays()[0][-1]) for f in edges if not self._edges[f].static]
-        return min(lasts) if lasts else 2**63 - 1
+        newest = self._newest_common(up_s + up_t)
+        return 2**63 - 1 if newest is None else newest
 
     def clear_dynamic(self) -> None:
         """Forget every dynamic edge (a live stream started again); the static tree stays."""
@@ -224,9 +223,10 @@ class TfBuffer:
         q = slerp(quat[k - 1], quat[k], w)
         return se3_matrix(p, q)
 
-    def _latest_common(self, frames: Iterable[str]) -> int:
+    def _newest_common(self, frames: Iterable[str]) -> int | None:
+        """The oldest of the newest samples of the dynamic edges of ``frames`` (None: all static)."""
         lasts = [int(self._edges[f].arrays()[0][-1]) for f in frames if not self._edges[f].static]
-        return min(lasts) if lasts else 0
+        return min(lasts) if lasts else None
 
     def lookup_matrix(self, target_frame: str, source_frame: str, stamp_ns: int | None = None) -> np.ndarray:
         """4×4 transform mapping ``source_frame`` coordinates to ``target_frame`` coordinates at ``stamp_ns``."""
@@ -235,7 +235,7 @@ class TfBuffer:
             return np.eye(4)
         edges_s, edges_t = self._path_edges(target, source)
         if stamp_ns is None:
-            stamp_ns = self._latest_common(edges_s + edges_t)
+            stamp_ns = self._newest_common(edges_s + edges_t) or 0
         stamp_ns = int(stamp_ns)
 
         def to_common(edges: list[str]) -> np.ndarray:

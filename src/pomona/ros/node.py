@@ -79,6 +79,7 @@ class PomonaNode:
         self.log = self.node.get_logger()
         self.dropped: Counter[str] = Counter()
         self.received: Counter[str] = Counter()
+        self.sent: Counter[str] = Counter()  # messages published per topic (as added)
         #: seconds per handled message (decode + handler), per topic, the last 10,000
         self.handle_s: dict[str, deque[float]] = {}
         self.pipeline_s: deque[float] = deque(maxlen=10_000)  # the offline pipeline object's own time per scan
@@ -200,6 +201,7 @@ class PomonaNode:
         if self.wants(topic):
             entry = self._pubs[topic]
             entry[0].publish(encode(msg, entry[1]))
+            self.sent[topic] += 1
 
     def wants(self, topic: str) -> bool:
         """Whether a message on ``topic`` would go anywhere: added, and latched or subscribed."""
@@ -209,6 +211,7 @@ class PomonaNode:
     def publish_cdr(self, topic: str, data: bytes) -> None:
         """Publish already serialised CDR ``data`` on ``topic`` (added) — :mod:`pomona.io.cdr_writer`'s bytes."""
         self._pubs[topic][0].publish(data)
+        self.sent[topic] += 1
 
     def flush(self, topic: str, timeout_s: float = 0.5) -> bool:
         """Wait until the subscribers acknowledged what was published on ``topic`` (before the node goes away)."""

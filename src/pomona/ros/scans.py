@@ -107,8 +107,8 @@ class ScanInput:
             self.tf_poses.add_message(msg, static=False)
         finally:
             if self.tf_poses.restarts != restarts:
-                self.ros.log.warning("/tf went back more than 1 s (a clock reset or a replay started again): "
-                                     "the dynamic transforms start anew")
+                self.ros.warn("tf restart", "/tf went back more than 1 s (a clock reset or a replay started "
+                              "again): the dynamic transforms start anew")
             self._run(self.gate.resolve())
 
     def _on_tf_static(self, msg) -> None:

@@ -15,7 +15,8 @@ the way :class:`~pomona.ros.poses.LivePoses` does for odometry:
   offline at the end of the TF).
 
 Dynamic samples older than ``keep_s`` before the newest are pruned, so the buffer stays
-bounded on a robot that runs for hours. ``/tf_static`` and ``/tf`` share one tree (the
+bounded on a robot that runs for hours; an edge whose samples go back by more than 1 s
+against its own newest (a replay restarted) clears the dynamic tree. ``/tf_static`` and ``/tf`` share one tree (the
 base → laser mount is part of the lookup), as in tf2.
 """
 
@@ -27,7 +28,7 @@ import numpy as np
 
 from pomona.tracking.poses import _yaw
 
-RESTART_NS = 1_000_000_000  # a /tf sample this much older than the newest: the stream started again
+RESTART_NS = 1_000_000_000  # a /tf sample this much older than its edge's newest: the stream started again
 
 
 class LiveTfPoses:
@@ -45,7 +46,8 @@ class LiveTfPoses:
         self.keep_ns = int(keep_s * 1e9)
         self.newest_ns: int | None = None
         self.rejected = 0  # transforms the tree refused (a frame changing parent, …)
-        self.restarts = 0  # times /tf went back by more than RESTART_NS
+        self.restarts = 0  # times an edge of /tf went back by more than RESTART_NS
+        self._edge_newest: dict[str, int] = {}  # child frame → its newest dynamic stamp
         self._since_prune = 0
 
     def add_message(self, msg: Any, static: bool) -> int:
@@ -56,9 +58,11 @@ class LiveTfPoses:
 
         taken, errors = 0, []
         transforms = transforms_from_msg(msg, static=static)
-        if not static and self.newest_ns is not None and any(
-                tf.stamp_ns < self.newest_ns - RESTART_NS for tf in transforms):
-            self.clear()  # TF went back by more than a second: a clock reset or a replay started again
+        if not static and any(tf.stamp_ns < self._edge_newest.get(tf.child_frame.lstrip("/"), tf.stamp_ns) - RESTART_NS
+                              for tf in transforms):
+            # an edge went back by more than a second against its own newest sample (other publishers' stamps, e.g.
+            # a localiser's future-dated map → odom, do not count): a clock reset or a replay started again
+            self.clear()
             self.restarts += 1
         for tf in transforms:
             if not (np.isfinite(tf.pose.position).all() and np.isfinite(tf.pose.quaternion).all()):
@@ -72,6 +76,8 @@ class LiveTfPoses:
             taken += 1
             if not static:
                 self.newest_ns = tf.stamp_ns if self.newest_ns is None else max(self.newest_ns, tf.stamp_ns)
+                child = tf.child_frame.lstrip("/")
+                self._edge_newest[child] = max(self._edge_newest.get(child, tf.stamp_ns), tf.stamp_ns)
         self._since_prune += taken
         if self.newest_ns is not None and self._since_prune >= 50:  # prune now and then, not per message
             self.buffer.prune(self.newest_ns - self.keep_ns)
@@ -85,6 +91,7 @@ class LiveTfPoses:
         """Forget the dynamic transforms (the stream started again); the static ones are kept."""
         self.buffer.clear_dynamic()
         self.newest_ns = None
+        self._edge_newest = {}
 
     def ready(self, stamp_ns: int) -> bool:
         """Whether TF has samples at or after ``stamp_ns`` on every dynamic edge to the scan frame (final pose)."""

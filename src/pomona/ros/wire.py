@@ -41,6 +41,19 @@ def rclpy_type(msgtype: str) -> Any:
         raise RosUnavailable(f"the ROS 2 message type {msgtype} is not installed ({exc}); {where}") from None
 
 
+def tf2_available() -> tuple[bool, str]:
+    """Whether ``tf2_msgs/msg/TFMessage`` imports *and* its C type support loads (what a publisher or subscription
+    needs; a half-installed build imports but fails there), and why not."""
+    try:
+        cls = rclpy_type("tf2_msgs/msg/TFMessage")
+        cls.__class__.__import_type_support__()
+        if getattr(cls, "_TYPE_SUPPORT", None) is None:
+            return False, "tf2_msgs imports but has no type support"
+    except Exception as exc:  # noqa: BLE001 — any failure means the same: no /tf here
+        return False, f"{type(exc).__name__}: {exc}"
+    return True, ""
+
+
 def decode(data: bytes | memoryview, msgtype: str) -> Any:
     """CDR bytes (with their 4-byte encapsulation header) → a rosbags message object."""
     from pomona.io.typestore import get_typestore

@@ -30,7 +30,11 @@ from tf2_msgs.msg import TFMessage
 TFMessage.__class__.__import_type_support__()
 assert TFMessage._TYPE_SUPPORT is not None
 '
-if "$PY" -c "$check_py" >/dev/null 2>&1; then
+# What this build is made of: rebuilt when this script or its pins change.
+[ -f "$REQ" ] || die "missing $REQ"
+BUILD_ID=$(cat "${BASH_SOURCE[0]}" "$REQ" | sha256sum | cut -d' ' -f1)
+ID_FILE=$VENV/share/tf2_msgs/pomona-build.sha256
+if "$PY" -c "$check_py" >/dev/null 2>&1 && [ "$(cat "$ID_FILE" 2>/dev/null)" = "$BUILD_ID" ]; then
   echo "$me: tf2_msgs already installed in $VENV"
   exit 0
 fi
@@ -42,19 +46,19 @@ fi
 for tool in cmake cc c++; do
   command -v "$tool" >/dev/null || die "'$tool' not found (Debian: apt-get install cmake gcc g++)"
 done
-[ -f "$REQ" ] || die "missing $REQ"
 
 WORK=$(mktemp -d "${TMPDIR:-/tmp}/tf2_msgs_build.XXXXXX")
 trap 'rm -rf "$WORK"' EXIT
 LOG=$WORK/log
-run() {  # run STEP CMD...: quiet, the log's tail on failure
+run() {  # run STEP CMD...: quiet; on failure the log's tail, and the whole log kept in the venv
   if ! "${@:2}" >>"$LOG" 2>&1; then
     tail -n 25 "$LOG" >&2
+    cp "$LOG" "$VENV/tf2_msgs-build.log" 2>/dev/null && echo "$me: full log: $VENV/tf2_msgs-build.log" >&2
     die "$1 failed"
   fi
 }
 
-echo "$me: installing build wheels (requirements.txt (beside this script)) into $VENV"
+echo "$me: installing the build wheels of requirements.txt into $VENV"
 run "pip install -r $REQ" "$PY" -m pip install --disable-pip-version-check -q -r "$REQ"
 
 SRC=$WORK/tf2_msgs
@@ -130,6 +134,7 @@ run "cmake build" cmake --build "$WORK/build" -j "$(nproc 2>/dev/null || echo 2)
 run "cmake install" cmake --install "$WORK/build"
 # Keep the list of installed files, for removal: xargs rm -f < VENV/share/tf2_msgs/install_manifest.txt
 cp "$WORK/build/install_manifest.txt" "$VENV/share/tf2_msgs/install_manifest.txt"
+echo "$BUILD_ID" >"$ID_FILE"
 
 "$PY" -c "$check_py
 from rclpy.serialization import serialize_message, deserialize_message
