@@ -49,14 +49,18 @@ def main() -> None:
           "| e-stops (justified) | min person m | on_scan ms mean | wall s |")
     print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     jobs = [(args.scenario, speed, seed, args.duration) for speed in args.speeds for seed in args.seeds]
-    if args.jobs > 1:
-        import multiprocessing as mp
-        from concurrent.futures import ProcessPoolExecutor
+    import contextlib
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
 
-        pool = ProcessPoolExecutor(args.jobs, mp_context=mp.get_context("spawn"))
-        results = pool.map(_run, jobs)
-    else:
-        pool, results = None, map(_run, jobs)
+    with (ProcessPoolExecutor(args.jobs, mp_context=mp.get_context("spawn")) if args.jobs > 1
+          else contextlib.nullcontext()) as pool:
+        done = _table(jobs, pool.map(_run, jobs) if pool is not None else map(_run, jobs))
+    _means(done, args.speeds)
+
+
+def _table(jobs, results) -> list[tuple[float, dict]]:
+    """Print one row per run as it comes; return (speed, report) per run."""
     done = []
     for (_, speed, seed, _), (rep, wall) in zip(jobs, results):
         done.append((speed, rep))
@@ -65,13 +69,20 @@ def main() -> None:
               f"{_f(rep['loc_error_p95'])} | {rep['collisions']} | {rep['emergency_stops']} "
               f"({rep['emergency_stops_justified']}) | {_f(rep['min_person_distance_m'], '.2f')} "
               f"| {_f(rep['decision_ms']['mean'], '.2f')} | {wall:.1f} |", flush=True)
-    if pool is not None:
-        pool.shutdown()
-    for label, sel in [("all", None)] + [(f"{s:g} m/s", s) for s in args.speeds]:
+    return done
+
+
+def _means(done: list[tuple[float, dict]], speeds) -> None:
+    """Print the means over all runs and per speed ('–' where no run has the value)."""
+    for label, sel in [("all", None)] + [(f"{s:g} m/s", s) for s in speeds]:
         reps = [r for s, r in done if sel is None or s == sel]
-        mean = lambda k: sum(r[k] for r in reps if r[k] is not None) / max(1, sum(r[k] is not None for r in reps))  # noqa: E731
-        print(f"mean over {len(reps)} runs ({label}): correct tracking {mean('correct_tracking_rate'):.3f}, "
-              f"WT {mean('wt'):.3f}, localisation error {mean('loc_error_mean'):.3f} m, "
+
+        def mean(k: str) -> str:
+            vals = [r[k] for r in reps if r[k] is not None]
+            return f"{sum(vals) / len(vals):.3f}" if vals else "–"
+
+        print(f"mean over {len(reps)} runs ({label}): correct tracking {mean('correct_tracking_rate')}, "
+              f"WT {mean('wt')}, localisation error {mean('loc_error_mean')} m, "
               f"collisions {sum(r['collisions'] for r in reps)}")
 
 
