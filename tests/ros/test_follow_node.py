@@ -25,40 +25,17 @@ def _mount(bag) -> str:
     return f"[{m.position[0]},{m.position[1]},{float(2 * np.arctan2(m.quaternion[2], m.quaternion[3]))}]"
 
 
-def test_node_equals_the_offline_replay_under_sim_time(rclpy_context, follow_bag):
-    """A simulated robot following a worker, replayed through the node with `use_sim_time` and the scans' stamps on
-    `/clock` (as `ros2 bag play --clock` does): per scan, the node's target (PointStamped) and state (String) give
-    exactly the rows of `pomona follow replay --odom-topic /odom` (stamp_ns,x,y,state), and its command equals the
-    offline follower's (to 1e-5 m/s: the pose is interpolated over a window of odometry)."""
-    import rclpy
-
-    from pomona.follow.follower import Follower
-    from pomona.follow.replay import replay_recording
-    from pomona.ros.follow import FollowNode
+def _under_sim_time(peer: Peer, node, scans, feed: list[tuple[int, str, bytes]]):
+    """Publish every scan but the last, one at a time, after the ``feed`` messages ``(stamp, topic, bytes)`` stamped
+    up to 30 ms after it and ``/clock`` at its stamp; per scan the state, the targets by stamp, the command."""
+    from pomona.io.typestore import get_typestore
     from pomona.ros.wire import encode
 
-    rclpy.shutdown()
-    rclpy.init(args=["x", "--ros-args", "-p", "use_sim_time:=true", "-p", "odom_topic:=odom",
-                     "-p", f"mount:={_mount(follow_bag)}"])
-    peer = Peer()
-    node = FollowNode(model="torso")
-    peer.executor.add_node(node.ros.node)
-    peer.publisher("scan", "sensor_msgs/msg/LaserScan")
-    peer.publisher("odom", "nav_msgs/msg/Odometry")
-    peer.publisher("/clock", "rosgraph_msgs/msg/Clock", "reliable")
-    states, targets, commands = [], {}, []
-    peer.collect("follow/state", "std_msgs/msg/String")
-    peer.collect("follow/target", "geometry_msgs/msg/PointStamped")
-    peer.collect("cmd_vel", "geometry_msgs/msg/Twist")
-    assert peer.wait_matched("/clock")
-    from pomona.io.typestore import get_typestore
-
     T = get_typestore().types
-    scans, odom = recorded_scans(follow_bag, "/scan"), recorded_odometry(follow_bag, "/odom")
-    j = 0
+    states, targets, commands, j = [], {}, [], 0
     for raw, scan in scans[:-1]:
-        while j < len(odom) and odom[j][1].stamp_ns <= scan.stamp_ns + 30_000_000:
-            peer.pubs["odom"].publish(odom[j][0])
+        while j < len(feed) and feed[j][0] <= scan.stamp_ns + 30_000_000:
+            peer.pubs[feed[j][1]].publish(feed[j][2])
             j += 1
         sec, nsec = divmod(scan.stamp_ns, 10**9)
         peer.pubs["/clock"].publish(encode(T["rosgraph_msgs/msg/Clock"](clock=T["builtin_interfaces/msg/Time"](
@@ -74,6 +51,36 @@ def test_node_equals_the_offline_replay_under_sim_time(rclpy_context, follow_bag
         commands.append((node.follower.command.v, node.follower.command.w))
         for _, m in peer.got["follow/target"]:
             targets[m.header.stamp.sec * 10**9 + m.header.stamp.nanosec] = m
+    return states, targets, commands
+
+
+def test_node_equals_the_offline_replay_under_sim_time(rclpy_context, follow_bag):
+    """A simulated robot following a worker, replayed through the node with `use_sim_time` and the scans' stamps on
+    `/clock` (as `ros2 bag play --clock` does): per scan, the node's target (PointStamped) and state (String) give
+    exactly the rows of `pomona follow replay --odom-topic /odom` (stamp_ns,x,y,state), and its command equals the
+    offline follower's (to 1e-5 m/s: the pose is interpolated over a window of odometry)."""
+    import rclpy
+
+    from pomona.follow.follower import Follower
+    from pomona.follow.replay import replay_recording
+    from pomona.ros.follow import FollowNode
+
+    rclpy.shutdown()
+    rclpy.init(args=["x", "--ros-args", "-p", "use_sim_time:=true", "-p", "odom_topic:=odom",
+                     "-p", f"mount:={_mount(follow_bag)}"])
+    peer = Peer()
+    node = FollowNode(model="torso")
+    peer.executor.add_node(node.ros.node)
+    peer.publisher("scan", "sensor_msgs/msg/LaserScan")
+    peer.publisher("odom", "nav_msgs/msg/Odometry")
+    peer.publisher("/clock", "rosgraph_msgs/msg/Clock", "reliable")
+    peer.collect("follow/state", "std_msgs/msg/String")
+    peer.collect("follow/target", "geometry_msgs/msg/PointStamped")
+    peer.collect("cmd_vel", "geometry_msgs/msg/Twist")
+    assert peer.wait_matched("/clock")
+    scans, odom = recorded_scans(follow_bag, "/scan"), recorded_odometry(follow_bag, "/odom")
+    feed = [(o.stamp_ns, "odom", raw) for raw, o in odom]
+    states, targets, commands = _under_sim_time(peer, node, scans, feed)
     out = Path(tempfile.mkdtemp()) / "t.csv"
     res = CliRunner().invoke(app, ["follow", "replay", str(follow_bag), "--model", "torso", "--odom-topic", "/odom",
                                    "--out", str(out)])
@@ -108,7 +115,6 @@ def test_node_with_tf_equals_the_offline_replay_with_fixed_frame(rclpy_context, 
 
     from pomona.io import to_ros
     from pomona.io.reader import open_recording
-    from pomona.io.typestore import get_typestore
     from pomona.ros.follow import FollowNode
     from pomona.ros.wire import encode
 
@@ -124,29 +130,12 @@ def test_node_with_tf_equals_the_offline_replay_with_fixed_frame(rclpy_context, 
     peer.collect("follow/state", "std_msgs/msg/String")
     peer.collect("follow/target", "geometry_msgs/msg/PointStamped")
     assert peer.wait_matched("/clock") and peer.wait_matched("/tf") and peer.wait_matched("/tf_static")
-    T = get_typestore().types
     with open_recording(follow_bag) as rec:
         dynamic = [(tf.stamp_ns, encode(to_ros.tf_message([tf]), "tf2_msgs/msg/TFMessage")) for tf in rec.transforms("/tf")]
         static = list(rec.transforms("/tf_static"))
     peer.pubs["/tf_static"].publish(encode(to_ros.tf_message(static), "tf2_msgs/msg/TFMessage"))
-    scans, states, targets, j = recorded_scans(follow_bag, "/scan"), [], {}, 0
-    for raw, scan in scans[:-1]:
-        while j < len(dynamic) and dynamic[j][0] <= scan.stamp_ns + 30_000_000:
-            peer.pubs["/tf"].publish(dynamic[j][1])
-            j += 1
-        sec, nsec = divmod(scan.stamp_ns, 10**9)
-        peer.pubs["/clock"].publish(encode(T["rosgraph_msgs/msg/Clock"](clock=T["builtin_interfaces/msg/Time"](
-            sec=sec, nanosec=nsec)), "rosgraph_msgs/msg/Clock"))
-        assert peer.spin_until(lambda: node.ros.now_ns() == scan.stamp_ns, 5.0)
-        n = node.input.processed
-        peer.pubs["scan"].publish(raw)
-        # every state the node has sent so far has arrived (the timer may send one between scans, too)
-        assert peer.spin_until(lambda: node.input.processed > n and len(peer.got["follow/state"])
-                               >= node.ros.sent["/follow/state"], 5.0)
-        peer.spin_until(lambda: False, 0.003)
-        states.append(peer.got["follow/state"][-1][1].data)
-        for _, m in peer.got["follow/target"]:
-            targets[m.header.stamp.sec * 10**9 + m.header.stamp.nanosec] = m
+    scans = recorded_scans(follow_bag, "/scan")
+    states, targets, _ = _under_sim_time(peer, node, scans, [(t, "/tf", raw) for t, raw in dynamic])
     out = Path(tempfile.mkdtemp()) / "t.csv"
     res = CliRunner().invoke(app, ["follow", "replay", str(follow_bag), "--model", "torso", "--fixed-frame", "odom",
                                    "--out", str(out)])
