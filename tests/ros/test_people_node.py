@@ -185,9 +185,15 @@ def test_node_tracks_from_tf_equal_the_offline_cli_fixed_frame(rclpy_context, pe
 
 
 @pytest.mark.tf2
-def test_node_takes_the_laser_mount_from_tf_static_with_odometry(rclpy_context, people_node, follow_bag):
+def test_node_takes_the_laser_mount_from_tf_static_with_odometry(rclpy_context, people_node, follow_bag, monkeypatch):
     """Odometry without a `mount` parameter: the base → laser mount (here 0.3 m ahead, 0.05 m left, 0.1 rad) comes
-    from the latched /tf_static; the rows equal the offline odometry poses composed with that mount."""
+    from the latched /tf_static; the rows equal the offline odometry poses composed with that mount.
+
+    In a DDS domain of its own: a latched /tf_static of an earlier test's participant, not yet gone, would
+    otherwise reach the node after this one and replace the mount (seen once in a fresh clone)."""
+    import os
+
+    monkeypatch.setenv("ROS_DOMAIN_ID", str((int(os.environ.get("ROS_DOMAIN_ID", "0")) + 100) % 200 + 1))
     from pomona.geometry import quat_from_euler
     from pomona.io import to_ros
     from pomona.io.reader import open_recording
