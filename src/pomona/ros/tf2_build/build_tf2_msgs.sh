@@ -47,7 +47,7 @@ for tool in cmake cc c++; do
   command -v "$tool" >/dev/null || die "'$tool' not found (Debian: apt-get install cmake gcc g++)"
 done
 
-WORK=$(mktemp -d "${TMPDIR:-/tmp}/tf2_msgs_build.XXXXXX")
+WORK=$(mktemp -d)  # honours TMPDIR
 trap 'rm -rf "$WORK"' EXIT
 LOG=$WORK/log
 run() {  # run STEP CMD...: quiet; on failure the log's tail, and the whole log kept in the venv
