@@ -69,7 +69,7 @@ def test_markers_and_poses_equal_the_offline_messages(n_tracks):
 
     write_track_messages(Sink(), None, frame, tracks, with_scan=False)
     assert track_messages_cdr(frame, tracks) == got
-    assert "/people/markers" not in track_messages_cdr(frame, tracks, want_markers=False)
+    assert set(track_messages_cdr(frame, tracks, {"/people/tracks"})) == {"/people/tracks"}
     assert marker_array_cdr(0, "x", marker_specs(tracks, frame))[:8] == (b"\x00\x01\x00\x00"
                                                                           + (3 * n_tracks + 1).to_bytes(4, "little"))
 

@@ -33,6 +33,7 @@ from pomona.tracking.outputs import TOPICS, track_rows
 from pomona.types import LaserScan
 
 NAME = "pomona_people"
+OUTPUTS = ("/people/detections", "/people/tracks", "/people/markers", "/people/tracks_odom", "/people/counts")
 
 
 class PeopleNode:
@@ -66,13 +67,12 @@ class PeopleNode:
 
         ros = self.ros
         frame = ros.pipeline(self.tracker.update, scan, pose)
-        tracks = frame.confirmed(scan_frame=True)
-        for topic, data in track_messages_cdr(frame, tracks, ros.wants("/people/markers")).items():
-            if ros.wants(topic):
-                ros.publish_cdr(topic, data)
-        if pose is not None and ros.wants("/people/tracks_odom"):
+        wanted = {t for t in OUTPUTS if ros.wants(t)}  # asked once per scan
+        for topic, data in track_messages_cdr(frame, frame.confirmed(scan_frame=True), wanted).items():
+            ros.publish_cdr(topic, data)
+        if pose is not None and "/people/tracks_odom" in wanted:
             ros.publish_cdr("/people/tracks_odom", pose_array_cdr(
                 max(int(frame.stamp_ns), 0), self.input.frame, track_rows(frame.confirmed(scan_frame=False))))
-        if ros.wants("/people/counts"):
+        if "/people/counts" in wanted:
             c = frame.counts
             ros.publish_cdr("/people/counts", string_cdr(f"present {c.present} unique {c.unique}"))

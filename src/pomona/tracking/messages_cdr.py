@@ -8,6 +8,8 @@ the bytes equal ``rosbags``' serialisation of the offline messages (tested).
 
 from __future__ import annotations
 
+from collections.abc import Collection
+
 from pomona.io.cdr_writer import CdrWriter, pose_array_cdr
 from pomona.tracking.outputs import MARKER_LIFETIME_NS, MarkerSpec, detection_rows, marker_specs, track_rows
 from pomona.tracking.pipeline import TrackFrame
@@ -43,11 +45,11 @@ def marker_array_cdr(stamp_ns: int, frame_id: str, specs: list[MarkerSpec]) -> b
     return w.bytes()
 
 
-def track_messages_cdr(frame: TrackFrame, tracks, want_markers: bool = True) -> dict[str, bytes]:
-    """``/people/detections``, ``/people/tracks`` and (``want_markers``) ``/people/markers`` of one scan, as CDR."""
+def track_messages_cdr(frame: TrackFrame, tracks, topics: Collection[str] | None = None) -> dict[str, bytes]:
+    """``/people/detections``, ``/people/tracks`` and ``/people/markers`` of one scan as CDR — only those in ``topics``
+    (None: all three); a topic nobody subscribes to is not built."""
     stamp = max(int(frame.stamp_ns), 0)
-    out = {"/people/detections": pose_array_cdr(stamp, frame.frame_id, detection_rows(frame)),
-           "/people/tracks": pose_array_cdr(stamp, frame.frame_id, track_rows(tracks))}
-    if want_markers:
-        out["/people/markers"] = marker_array_cdr(stamp, frame.frame_id, marker_specs(tracks, frame))
-    return out
+    build = {"/people/detections": lambda: pose_array_cdr(stamp, frame.frame_id, detection_rows(frame)),
+             "/people/tracks": lambda: pose_array_cdr(stamp, frame.frame_id, track_rows(tracks)),
+             "/people/markers": lambda: marker_array_cdr(stamp, frame.frame_id, marker_specs(tracks, frame))}
+    return {topic: make() for topic, make in build.items() if topics is None or topic in topics}
