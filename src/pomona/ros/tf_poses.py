@@ -47,7 +47,6 @@ class LiveTfPoses:
         self.newest_ns: int | None = None
         self.rejected = 0  # transforms the tree refused (a frame changing parent, …)
         self.restarts = 0  # times an edge of /tf went back by more than RESTART_NS
-        self._edge_newest: dict[str, int] = {}  # child frame → its newest dynamic stamp
         self._since_prune = 0
 
     def add_message(self, msg: Any, static: bool) -> int:
@@ -58,8 +57,7 @@ class LiveTfPoses:
 
         taken, errors = 0, []
         transforms = transforms_from_msg(msg, static=static)
-        if not static and any(tf.stamp_ns < self._edge_newest.get(tf.child_frame.lstrip("/"), tf.stamp_ns) - RESTART_NS
-                              for tf in transforms):
+        if not static and any(tf.stamp_ns < self._edge_newest(tf.child_frame) - RESTART_NS for tf in transforms):
             # an edge went back by more than a second against its own newest sample (other publishers' stamps, e.g.
             # a localiser's future-dated map → odom, do not count): a clock reset or a replay started again
             self.clear()
@@ -76,8 +74,6 @@ class LiveTfPoses:
             taken += 1
             if not static:
                 self.newest_ns = tf.stamp_ns if self.newest_ns is None else max(self.newest_ns, tf.stamp_ns)
-                child = tf.child_frame.lstrip("/")
-                self._edge_newest[child] = max(self._edge_newest.get(child, tf.stamp_ns), tf.stamp_ns)
         self._since_prune += taken
         if self.newest_ns is not None and self._since_prune >= 50:  # prune now and then, not per message
             self.buffer.prune(self.newest_ns - self.keep_ns)
@@ -87,11 +83,15 @@ class LiveTfPoses:
             raise ValueError("TF transform dropped: " + "; ".join(errors))
         return taken
 
+    def _edge_newest(self, child: str) -> int:
+        """The newest dynamic stamp of ``child``'s edge (the buffer's; a new or static edge: no limit)."""
+        span = self.buffer.time_range(child)
+        return -(2**62) if span is None else span[1]
+
     def clear(self) -> None:
         """Forget the dynamic transforms (the stream started again); the static ones are kept."""
         self.buffer.clear_dynamic()
         self.newest_ns = None
-        self._edge_newest = {}
 
     def ready(self, stamp_ns: int) -> bool:
         """Whether TF has samples at or after ``stamp_ns`` on every dynamic edge to the scan frame (final pose)."""
