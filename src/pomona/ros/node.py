@@ -199,9 +199,7 @@ class PomonaNode:
         A topic nobody subscribes to is not serialised (latched topics always are, for late subscribers).
         """
         if self.wants(topic):
-            entry = self._pubs[topic]
-            entry[0].publish(encode(msg, entry[1]))
-            self.sent[topic] += 1
+            self.publish_cdr(topic, encode(msg, self._pubs[topic][1]))
 
     def wants(self, topic: str) -> bool:
         """Whether a message on ``topic`` would go anywhere: added, and latched or subscribed."""
