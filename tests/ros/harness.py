@@ -81,14 +81,15 @@ class Peer:
 
 
 def connected_peer(log_dir: Path, outputs: dict[str, str], inputs: dict[str, str] | None = None,
-                   name: str = "pomona_test_peer", timeout: float = 30.0, keep_raw: bool = False) -> Peer:
+                   name: str = "pomona_test_peer", timeout: float = 30.0, keep_raw: bool = False,
+                   input_qos: str = "sensor") -> Peer:
     """A peer for a node started with :func:`start_node`: raw publishers on ``inputs`` (default: ``scan``,
-    sensor-data QoS), collectors on ``outputs``; returned once the node publishes the first output and has
+    sensor-data QoS, or ``input_qos``), collectors on ``outputs``; returned once the node publishes the first output and has
     subscribed every input (the node's log is the assertion message when it does not); ``keep_raw``: see
     :meth:`Peer.collect`."""
     peer = Peer(name)
     for topic, msgtype in (inputs or {"scan": "sensor_msgs/msg/LaserScan"}).items():
-        peer.publisher(topic, msgtype)
+        peer.publisher(topic, msgtype, input_qos)
     for topic, msgtype in outputs.items():
         peer.collect(topic, msgtype, keep_raw=keep_raw)
     first = next(iter(outputs))

@@ -35,7 +35,7 @@ def sim(
     json_path: Annotated[Path, typer.Option("--json", help="Write the run's report here (JSON).")],
     seed: Annotated[int, typer.Option("--seed")] = 0,
     duration: Annotated[Optional[float], typer.Option("--duration", help="Seconds (default: the scenario's).")] = None,
-    out: Annotated[Optional[Path], typer.Option("--out", help="Also write run.mcap: scans, truth, /cmd_vel, /follow/state, /follow/target.")] = None,
+    out: Annotated[Optional[Path], typer.Option("--out", help="Also write run.mcap: scans (rgbd: colour, depth, camera info), odometry, TF, truth, /cmd_vel, /follow/state, /follow/target.")] = None,
     model: Annotated[str, typer.Option("--model", "-m", help="Person model: torso (seed 000, lidar at 1.1 m) or a file.")] = "torso",
     target: Annotated[int, typer.Option("--target", help="The walker id the robot must follow.")] = 0,
     speed: Annotated[Optional[float], typer.Option("--speed", help="The worker's walking speed (m/s; seed 001: 0.6, 1.0, 1.5).")] = None,
@@ -79,10 +79,10 @@ def sim(
         runner = lambda progress: run_follow(scn, seed, duration=duration, model=model, config=cfg,  # noqa: E731
                                              target_walker=target, out=out, overwrite=overwrite, progress=progress)
     elif sensor in ("rgbd", "fused"):
-        if out is not None:
-            raise ConfigError("--out (the run's MCAP) is written for --sensor lidar only")
+        if out is not None and sensor == "fused":
+            raise ConfigError("--out (the run's MCAP) is written for --sensor lidar and rgbd, not fused")
         runner, cfg = _camera_runner(sensor, scn, seed, duration, model, cfg, config, overrides, target, rgbd_config,
-                                     rgbd_overrides, gallery, person, init)
+                                     rgbd_overrides, gallery, person, init, out, overwrite)
     else:
         raise ConfigError(f"--sensor must be lidar, rgbd or fused, not {sensor!r}")
     run = _run_with_progress(runner, f"following in {scn.name} ({sensor})", quiet)
@@ -100,21 +100,10 @@ def sim(
 
 
 def _camera_runner(sensor, scn, seed, duration, model, cfg, config, overrides, target, rgbd_config, rgbd_overrides,
-                   gallery, person, init):
+                   gallery, person, init, out=None, overwrite=False):
     """The run function for ``--sensor rgbd|fused`` and the FollowConfig its report is scored with."""
-    from pomona.config import load_config
-    from pomona.follow.rgbd.config import RgbdFollowConfig
-    from pomona.follow.rgbd.factory import make_embedder
-    from pomona.follow.rgbd.gallery import Gallery
-
-    rcfg = load_config(RgbdFollowConfig, rgbd_config, rgbd_overrides or [])
-    kwargs = {}
-    if gallery is not None and not rcfg.reid.enabled:
-        raise ConfigError("--gallery needs re-identification on (it is off: reid.enabled=false)")
-    if gallery is not None:
-        g = Gallery.load(gallery)
-        g.check_embedder(make_embedder(rcfg))
-        kwargs = {"gallery": g, "target_person": person if person is not None else str(target)}
+    rcfg, kwargs = _rgbd_setup(rgbd_config, rgbd_overrides, gallery,
+                               person if person is not None or gallery is None else str(target))
     if sensor == "rgbd":
         from pomona.followsim.rgbd_runner import run_follow_rgbd
 
@@ -124,7 +113,8 @@ def _camera_runner(sensor, scn, seed, duration, model, cfg, config, overrides, t
         if model != "torso":
             raise ConfigError("--model is the lidar person model: not used with --sensor rgbd")
         return (lambda progress: run_follow_rgbd(scn, seed, duration=duration, config=rcfg, target_walker=target,
-                                                 init=init, follower_kwargs=kwargs, progress=progress)), rcfg.follow
+                                                 init=init, follower_kwargs=kwargs, progress=progress, out=out,
+                                                 overwrite=overwrite)), rcfg.follow
     from pomona.followsim.fused_runner import run_follow_fused
 
     return (lambda progress: run_follow_fused(scn, seed, duration=duration, model=model, config=cfg, rgbd_config=rcfg,
@@ -134,9 +124,12 @@ def _camera_runner(sensor, scn, seed, duration, model, cfg, config, overrides, t
 @app.command()
 @clean_errors
 def replay(
-    input: Annotated[Path, typer.Argument(help="A recording with LaserScans of a robot following someone.")],
-    model: Annotated[str, typer.Option("--model", "-m", help="Model file, or a shipped model: torso, legs.")],
-    out: Annotated[Path, typer.Option("--out", "-o", help="CSV: stamp_ns,x,y,state (target in the scan frame).")],
+    input: Annotated[Path, typer.Argument(help="A recording of a robot following someone: LaserScans, or colour + "
+                                          "aligned depth images with --sensor rgbd.")],
+    out: Annotated[Path, typer.Option("--out", "-o", help="CSV: stamp_ns,x,y,state (target in the scan frame; "
+                                      "rgbd: in base_link).")],
+    model: Annotated[Optional[str], typer.Option("--model", "-m", help="Model file, or a shipped model: torso, legs "
+                                                 "(lidar; required there).")] = None,
     scan_topic: Annotated[Optional[str], typer.Option("--scan-topic")] = None,
     odom_topic: Annotated[Optional[str], typer.Option("--odom-topic", help="nav_msgs/Odometry of the robot.")] = None,
     fixed_frame: Annotated[Optional[str], typer.Option("--fixed-frame", help="Track in this TF frame (e.g. odom).")] = None,
@@ -144,10 +137,41 @@ def replay(
     config: Annotated[Optional[Path], typer.Option("--config", help="YAML of FollowConfig.")] = None,
     overrides: Overrides = None,
     threshold: Annotated[Optional[float], typer.Option("--threshold", help="Override the model's detection threshold.")] = None,
+    sensor: Annotated[str, typer.Option("--sensor", help="lidar (seed 000) or rgbd (seed 001: colour + aligned depth).")] = "lidar",
+    color_topic: Annotated[Optional[str], typer.Option("--color-topic", help="rgbd: colour Image (default: the one "
+                                                       "ending color/image_raw).")] = None,
+    depth_topic: Annotated[Optional[str], typer.Option("--depth-topic", help="rgbd: depth aligned to colour (default: "
+                                                       "aligned_depth_to_color/image_raw, else depth/image_raw).")] = None,
+    info_topic: Annotated[Optional[str], typer.Option("--info-topic", help="rgbd: the colour CameraInfo.")] = None,
+    camera_mount: Annotated[Optional[str], typer.Option("--camera-mount", help="rgbd: camera_link in base_link as "
+                                                        "x,y,z,roll,pitch,yaw (m, deg) when TF lacks it.")] = None,
+    init_box: Annotated[Optional[str], typer.Option("--init-box", help="rgbd: the worker's box x,y,w,h (px) in the "
+                                                    "first frame (default: the nearest person 1–3 m ahead).")] = None,
+    rgbd_config: Annotated[Optional[Path], typer.Option("--rgbd-config", help="rgbd: YAML of RgbdFollowConfig.")] = None,
+    rgbd_overrides: Annotated[Optional[list[str]], typer.Option("--rgbd-set", help="rgbd: override an RgbdFollowConfig value.")] = None,
+    gallery: Annotated[Optional[Path], typer.Option("--gallery", help="rgbd: a ReID gallery to verify against.")] = None,
+    person: Annotated[Optional[str], typer.Option("--person", help="rgbd: the gallery id of the worker to follow.")] = None,
 ) -> None:
     """Target selection, tracking and the supervisor offline on a recording (no control is sent)."""
+    from pomona.follow.replay import TargetCsv
+
+    if sensor == "rgbd":
+        if model is not None or scan_topic or target_id is not None or config or overrides or threshold is not None:
+            raise ConfigError("--model, --scan-topic, --target-id, --config, --set and --threshold are the lidar "
+                              "path's; with --sensor rgbd use --rgbd-config / --rgbd-set")
+        _replay_rgbd(input, out, odom_topic, fixed_frame, color_topic, depth_topic, info_topic, camera_mount, init_box,
+                     rgbd_config, rgbd_overrides, gallery, person)
+        return
+    if sensor != "lidar":
+        raise ConfigError(f"--sensor must be lidar or rgbd, not {sensor!r}")
+    if any(v is not None for v in (color_topic, depth_topic, info_topic, camera_mount, init_box, rgbd_config,
+                                   rgbd_overrides, gallery, person)):
+        raise ConfigError("--color-topic, --depth-topic, --info-topic, --camera-mount, --init-box, --rgbd-config, "
+                          "--rgbd-set, --gallery and --person are for --sensor rgbd")
+    if model is None:
+        raise ConfigError("--model is required with --sensor lidar (a model file, or a shipped model: torso, legs)")
     from pomona.follow.follower import Follower
-    from pomona.follow.replay import TargetCsv, replay_recording
+    from pomona.follow.replay import replay_recording
 
     cfg = _follow_config(config, overrides)
     if target_id is not None:
@@ -159,6 +183,67 @@ def replay(
     states = ", ".join(f"{k} {v}" for k, v in sorted(summary["states"].items(), key=lambda kv: -kv[1]))
     typer.echo(f"wrote {out}: {sink.rows} rows from {summary['scans']} scans of {summary['topic']} "
                f"({summary['frame']}); states: {states}; {summary['transitions']} transitions")
+
+
+def _numbers(text: str, n: int, option: str) -> tuple[float, ...]:
+    """``n`` comma-separated numbers of an option (ConfigError naming it otherwise)."""
+    try:
+        values = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        values = ()
+    if len(values) != n:
+        raise ConfigError(f"{option} takes {n} comma-separated numbers, got {text!r}")
+    return values
+
+
+def _replay_rgbd(input, out, odom_topic, fixed_frame, color_topic, depth_topic, info_topic, camera_mount, init_box,
+                 rgbd_config, rgbd_overrides, gallery, person) -> None:
+    """``pomona follow replay --sensor rgbd``: :func:`pomona.follow.rgbd.replay.replay_rgbd_recording` into the CSV."""
+    from pomona.follow.replay import TargetCsv
+    from pomona.follow.rgbd.box import Box
+    from pomona.follow.rgbd.replay import replay_rgbd_recording
+
+    rcfg, kwargs = _rgbd_setup(rgbd_config, rgbd_overrides, gallery, person)
+    box = None if init_box is None else Box(*_numbers(init_box, 4, "--init-box"))
+    if box is None:
+        rcfg.lock.acquire = True  # no annotated first frame: lock on the nearest person ahead
+    mount = None if camera_mount is None else _numbers(camera_mount, 6, "--camera-mount")
+
+    def make_follower(camera):
+        from pomona.follow.rgbd.follower import RgbdFollower
+
+        return RgbdFollower(camera, rcfg, **kwargs)
+
+    with TargetCsv(out) as sink:
+        summary = replay_rgbd_recording(input, make_follower, sink.write, color_topic=color_topic,
+                                        depth_topic=depth_topic, info_topic=info_topic, odom_topic=odom_topic,
+                                        fixed_frame=fixed_frame, init_box=box, mount=mount)
+    states = ", ".join(f"{k} {v}" for k, v in sorted(summary["states"].items(), key=lambda kv: -kv[1]))
+    t = summary["topics"]
+    typer.echo(f"wrote {out}: {sink.rows} rows from {summary['frames']} frames of {t.colour} + {t.depth} "
+               f"({summary['frame']}; {summary['unpaired']} unpaired images, {summary['no_pose']} without a pose); "
+               f"states: {states}; {summary['transitions']} transitions")
+
+
+def _rgbd_setup(rgbd_config, rgbd_overrides, gallery, person):
+    """The RgbdFollowConfig and the follower's gallery arguments of the camera path's options."""
+    from pomona.config import load_config
+    from pomona.follow.rgbd.config import RgbdFollowConfig
+    from pomona.follow.rgbd.factory import make_embedder
+    from pomona.follow.rgbd.gallery import Gallery
+
+    rcfg = load_config(RgbdFollowConfig, rgbd_config, rgbd_overrides or [])
+    if person is not None and gallery is None:
+        raise ConfigError("--person names a worker of a --gallery: give the gallery too")
+    if gallery is None:
+        return rcfg, {}
+    if not rcfg.reid.enabled:
+        raise ConfigError("--gallery needs re-identification on (it is off: reid.enabled=false)")
+    if person is None:
+        raise ConfigError("--gallery needs --person: the gallery id of the worker to follow")
+    g = Gallery.load(gallery)
+    g.check_embedder(make_embedder(rcfg))
+    return rcfg, {"gallery": g, "target_person": person}
 
 
 @app.command()

@@ -65,6 +65,14 @@ def follow(ctx: typer.Context,
     _run("follow", ctx, params_file, executor, model=model, config_file=config, overrides=overrides)
 
 
+@app.command("follow-rgbd", context_settings=EXTRA)
+@clean_errors
+def follow_rgbd(ctx: typer.Context, config: Config = None, overrides: Sets = None, params_file: Params = None,
+                executor: Executor = "single") -> None:
+    """Follow the worker with an RGB-D camera (seed 001): colour + aligned depth + camera_info in; cmd_vel, follow/target, follow/state out."""
+    _run("follow-rgbd", ctx, params_file, executor, config_file=config, overrides=overrides)
+
+
 @app.command(context_settings=EXTRA)
 @clean_errors
 def trunks(ctx: typer.Context, config: Config = None, overrides: Sets = None, params_file: Params = None,
@@ -112,6 +120,20 @@ def check() -> None:
     else:
         typer.echo(f"/tf and /tf_static: unavailable ({tf_why}; `pomona ros build-tf2` builds tf2_msgs): "
                    "poses from odometry, the laser mount from parameters")
+    profile = os.environ.get("FASTRTPS_DEFAULT_PROFILES_FILE") or os.environ.get("FASTDDS_DEFAULT_PROFILES_FILE")
+    typer.echo(f"Fast DDS profile: {profile or 'none (camera images between processes need one: export FASTRTPS_DEFAULT_PROFILES_FILE=$(pomona ros fastdds-profile))'}")
+
+
+@app.command("fastdds-profile")
+@clean_errors
+def fastdds_profile_cmd() -> None:
+    """Print the path of the packaged Fast DDS profile for camera images (a 32 MB shared-memory segment).
+
+    export FASTRTPS_DEFAULT_PROFILES_FILE=$(pomona ros fastdds-profile) for every process on the robot: with
+    Fast DDS's default 512 KB segment, 640 × 480 RGB-D frames between processes are lost or arrive seconds late."""
+    from pomona.ros.runtime import fastdds_profile
+
+    typer.echo(str(fastdds_profile()))
 
 
 @app.command("build-tf2")

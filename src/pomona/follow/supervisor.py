@@ -44,8 +44,9 @@ class Situation:
 class Supervisor:
     """The state machine with explicit state: current state, last scan time, fail-safe recovery count."""
 
-    def __init__(self, cfg: SupervisorConfig | None = None) -> None:
+    def __init__(self, cfg: SupervisorConfig | None = None, input_name: str = "scan") -> None:
         self.cfg = cfg or SupervisorConfig()
+        self.input_name = input_name  # what the stale-input reason names: "scan" (lidar) or "frame" (camera)
         self.state = State.IDLE
         self.reason = "start"
         self.transitions: list[Transition] = []
@@ -67,7 +68,7 @@ class Supervisor:
         gap = (now_ns - self.last_scan_ns) * 1e-9
         if gap > self.cfg.stale_after_s:
             self._failed, self._good = True, 0
-            self._go(now_ns, State.FAILSAFE, f"no scan for {gap * 1e3:.0f} ms")
+            self._go(now_ns, State.FAILSAFE, f"no {self.input_name} for {gap * 1e3:.0f} ms")
         return self.state
 
     def decide(self, s: Situation, received_ns: int) -> State:

@@ -13,6 +13,13 @@ topic               type                            content
 ``/follow/state``   std_msgs/msg/String             the supervisor state after each scan
 ``/follow/target``  geometry_msgs/msg/PointStamped  the locked target (laser frame), when locked
 ==================  ==============================  ==========================================
+
+A camera run (``pomona follow sim --sensor rgbd --out``) has no ``/scan`` or
+``/truth/people``; it has the camera's ``/NAME/color/image_raw`` (rgb8),
+``/NAME/depth/image_raw`` (32FC1, metres, aligned to colour) and
+``/NAME/color/camera_info`` (:mod:`pomona.sim.camera_stream`), each frame logged at
+its arrival (stamp + latency), ``base_link`` → ``NAME_optical_frame`` on
+``/tf_static``, and the target in ``base_link``.
 """
 
 from __future__ import annotations
@@ -45,15 +52,29 @@ TOPICS = {
 class FollowBag:
     """Writes one run's topics as it goes; :meth:`close` keeps the bag, :meth:`abort` removes it."""
 
-    def __init__(self, sim, out: str | Path, overwrite: bool = False) -> None:
+    def __init__(self, sim, out: str | Path, overwrite: bool = False, camera=None) -> None:
         self.sim = sim
         self.ns0 = int(sim.scn.start_time_s) * 1_000_000_000
         self.frame = sim.scn.lidar.frame_id
+        self.camera = camera
         self.bag = BagWriter(out, overwrite=overwrite).open()
-        for topic, msgtype in TOPICS.items():
+        topics = dict(TOPICS)
+        if camera is not None:
+            from pomona.sim.camera import intrinsics
+            from pomona.sim.camera_stream import camera_topics
+
+            del topics["/scan"], topics["/truth/people"]
+            topics.update(camera_topics(camera))
+            self.K = intrinsics(camera)
+        for topic, msgtype in topics.items():
             self.bag.add_topic(topic, msgtype, latched=topic in ("/tf_static", "/truth/world"))
         mount = Pose3D(sim.mount_t, matrix_to_quat(sim.mount_r))
-        self.bag.write("/tf_static", self.ns0, to_ros.tf_message([Transform(self.ns0, "base_link", self.frame, mount, static=True)]))
+        static = [Transform(self.ns0, "base_link", self.frame, mount, static=True)]
+        if camera is not None:
+            from pomona.sim.camera_stream import camera_static_transform
+
+            static.append(camera_static_transform(camera, self.ns0))
+        self.bag.write("/tf_static", self.ns0, to_ros.tf_message(static))
         self.bag.write("/truth/world", self.ns0, world_msg(sim, self.ns0))
         self.types = get_typestore().types
 
@@ -88,6 +109,20 @@ class FollowBag:
             point = to_ros.point_msg([float(step.target_xy[0]), float(step.target_xy[1]), 0.0])
             self.bag.write("/follow/target", log, T["geometry_msgs/msg/PointStamped"](
                 header=to_ros.header_msg(scan.stamp_ns, self.frame), point=point))
+
+    def camera_frame(self, stamp_ns: int, rgb, depth, step, *, t_arrive: float) -> None:
+        """One camera frame (logged at its arrival) and, if the follower saw it, its state and target (base_link)."""
+        from pomona.sim.camera_stream import write_camera_frame
+
+        log = self._ns(t_arrive)
+        write_camera_frame(self.bag, self.camera, self.K, log, stamp_ns, rgb, depth)
+        if step is None:
+            return
+        self.bag.write("/follow/state", log, self.types["std_msgs/msg/String"](data=step.state.value))
+        if step.target_xy is not None:
+            point = to_ros.point_msg([float(step.target_xy[0]), float(step.target_xy[1]), 0.0])
+            self.bag.write("/follow/target", log, self.types["geometry_msgs/msg/PointStamped"](
+                header=to_ros.header_msg(stamp_ns, "base_link"), point=point))
 
     def close(self) -> Path:
         """Finish the bag."""

@@ -15,7 +15,10 @@ the target is *visible* when at least ``min_visible_fraction`` of its body is in
 view; positions (output, target, others) are in ``base_link`` at the frame time,
 so :func:`pomona.followsim.score.score_run` scores the run unchanged (CT/CL/WT/WL,
 localisation error, collisions, emergency stops). The emergency stops' truth is
-taken from the scenario's lidar (cast, not used by the follower).
+taken from the scenario's lidar (cast, not used by the follower). With ``out`` the run
+is also written as an MCAP (:class:`~pomona.followsim.mcap.FollowBag`): the frames as
+rendered, odometry, TF, commands and states — a recording ``pomona follow replay
+--sensor rgbd`` and ``pomona ros follow_rgbd`` read.
 
 Like the lidar runner, it imports both the simulator and the pipelines: test and
 benchmark machinery, never imported by a pipeline.
@@ -25,6 +28,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
+from pathlib import Path
 
 import numpy as np
 
@@ -34,6 +38,7 @@ from pomona.follow.rgbd.config import RgbdFollowConfig
 from pomona.follow.rgbd.follower import RgbdFollower
 from pomona.follow.rgbd.frame import RgbdFrame
 from pomona.followsim.clearance import trunk_table
+from pomona.followsim.mcap import FollowBag
 from pomona.followsim.runner import HAZARD_TOLERANCE, FollowRun, FrameLog, TickLog, _log_tick, _zone_hit
 from pomona.sim.camera import CameraConfig, CameraRenderer, intrinsics
 from pomona.sim.camera_truth import CameraTruth
@@ -65,7 +70,8 @@ def run_follow_rgbd(scn: Scenario, seed: int, *, duration: float | None = None, 
                     target_walker: int = 0, camera: str | None = None, init: str = "truth", tick_hz: float = 50.0,
                     frame_latency: float = 0.03, frame_filter: FrameFilter | None = None,
                     min_visible_fraction: float = 0.25, follower_kwargs: dict | None = None,
-                    progress: Callable[[int, int], None] | None = None) -> FollowRun:
+                    progress: Callable[[int, int], None] | None = None, out: str | Path | None = None,
+                    overwrite: bool = False) -> FollowRun:
     """Run ``scn`` closed loop with an :class:`RgbdFollower` driving the robot; see the module docstring."""
     if scn.robot.mode != "external":
         raise ConfigError(f"scenario {scn.name!r}: closed-loop following needs robot.mode 'external', "
@@ -91,7 +97,9 @@ def run_follow_rgbd(scn: Scenario, seed: int, *, duration: float | None = None, 
     n_tick, last_delivery, started = 0, -np.inf, init == "detect"
     renderer = CameraRenderer(sim.world, cam, seed=sim.seed)
     truth = CameraTruth(sim.world, cam)
+    bag = None
     try:
+        bag = FollowBag(sim, out, overwrite, camera=cam) if out is not None else None
         for i, t0 in enumerate(times):
             t_arrive = float(t0) + frame_latency
             while n_tick * tick_dt < t_arrive - 1e-9:
@@ -100,6 +108,8 @@ def run_follow_rgbd(scn: Scenario, seed: int, *, duration: float | None = None, 
                 sim.traj.command = (cmd.v, cmd.w)
                 sim.traj.advance_to(t_tick + tick_dt)
                 _log_tick(sim, ticks, t_tick, cmd, last_delivery, target_walker, trunks)
+                if bag is not None:
+                    bag.tick(t_tick, cmd)
                 n_tick += 1
             sim.pose_world(float(t0))
             rgb, depth = renderer.render()
@@ -121,8 +131,20 @@ def run_follow_rgbd(scn: Scenario, seed: int, *, duration: float | None = None, 
                 last_delivery = t_arrive
                 sim.traj.command = (step.command.v, step.command.w)
             _log_frame(sim, frames, people, step, float(t0), target_walker, cfg, min_visible_fraction)
+            if bag is not None:
+                bag.camera_frame(frame.stamp_ns, rgb, depth, step, t_arrive=t_arrive)
             if progress is not None:
                 progress(i + 1, len(times))
+        if bag is not None:
+            bag.close()
+    except KeyboardInterrupt:
+        if bag is not None:  # keep what was simulated: a valid, shorter bag
+            bag.close()
+        raise
+    except BaseException:
+        if bag is not None:
+            bag.abort()
+        raise
     finally:
         renderer.close()
         truth.close()

@@ -41,44 +41,29 @@ TOPICS = {"/cmd_vel": "geometry_msgs/msg/Twist", "/follow/target": "geometry_msg
           "/follow/state": "std_msgs/msg/String", "/follow/transitions": "std_msgs/msg/String"}
 
 
-class FollowNode:
-    """The following node (see the module docstring)."""
+class FollowOutputs:
+    """What both following nodes publish (``cmd_vel``, target, state, transitions) from ``self.follower``.
 
-    def __init__(self, *, model: str = "torso", config_file: str = "", overrides: list[str] | None = None) -> None:
-        from pomona.follow.config import FollowConfig
-        from pomona.follow.follower import Follower
+    A subclass sets ``self.ros`` (:class:`PomonaNode`) and ``self.follower`` (an object with ``tick``, ``command`` and
+    ``supervisor``: :class:`~pomona.follow.follower.Follower` or
+    :class:`~pomona.follow.rgbd.follower.RgbdFollower`; None while it cannot be built yet: zero is sent then).
+    """
 
-        self.ros = ros = PomonaNode(NAME)
-        model = ros.param("model", model, "person model file, or a shipped model: torso, legs")
-        threshold = float(ros.param("threshold", math.nan, "detection threshold (NaN: the model's)"))
-        rate = float(ros.param("control_rate", 50.0, "Hz: cmd_vel and the stale-input check between scans"))
-        if not (math.isfinite(rate) and rate > 0):
-            raise ValueError(f"parameter control_rate must be a positive number of Hz, got {rate}")
-        config_file = ros.param("config_file", config_file, "a Pomona YAML of FollowConfig ('' = none)")
-        cfg = ros.load_config(FollowConfig(), config_file=config_file, overrides=overrides)
-        self.follower = Follower(model, cfg, threshold=None if math.isnan(threshold) else threshold)
+    ros: PomonaNode
+    follower: object | None
+    _state = None
+
+    def _add_outputs(self) -> None:
         for topic, msgtype in TOPICS.items():
-            ros.add_topic(topic, msgtype)
-        self._state = None
-        self._n_transitions = 0
-        self.input = ScanInput(ros, self.on_scan)
-        ros.timer(1.0 / rate, self.on_timer, on_error=self.fail_safe)
-        ros.log.info(f"following on {self.input.scan_topic} with model {model!r}; cmd_vel at {rate:g} Hz")
-
-    def on_scan(self, scan: LaserScan, pose: np.ndarray | None, arrived_ns: int) -> None:
-        """Run the follower on one scan (received at ``arrived_ns``, node clock); publish command, target, state."""
-        from pomona.viz.scene_msgs import target_point
-
-        self.follower.tick(arrived_ns)
-        step = self.ros.pipeline(self.follower.on_scan, scan, pose, arrived_ns)
-        self._publish_command(step.command)
-        if step.target_xy is not None:
-            self.ros.write("/follow/target", scan.stamp_ns, target_point(
-                max(scan.stamp_ns, 0), scan.frame_id, float(step.target_xy[0]), float(step.target_xy[1])))
-        self._publish_state(force=True)
+            self.ros.add_topic(topic, msgtype)
 
     def on_timer(self) -> None:
-        """The control tick: the command in force (zero once the scans are stale)."""
+        """The control tick: the command in force (zero once the input is stale, or before there is a follower)."""
+        from pomona.follow.states import STOPPED
+
+        if self.follower is None:
+            self._publish_command(STOPPED)
+            return
         self._publish_command(self.follower.tick(self.ros.now_ns()))
         self._publish_state(force=False)
 
@@ -86,8 +71,19 @@ class FollowNode:
         """Zero velocity after a failure in the control tick (:meth:`PomonaNode.timer`'s ``on_error``)."""
         from pomona.follow.states import STOPPED
 
-        self.follower.command = STOPPED
+        if self.follower is not None:
+            self.follower.command = STOPPED
         self._publish_command(STOPPED)
+
+    def _publish_step(self, step, stamp_ns: int, frame_id: str) -> None:
+        """After a frame or scan: the command, the target (in ``frame_id``) if there is one, the state."""
+        from pomona.viz.scene_msgs import target_point
+
+        self._publish_command(step.command)
+        if step.target_xy is not None:
+            self.ros.write("/follow/target", stamp_ns, target_point(
+                max(stamp_ns, 0), frame_id, float(step.target_xy[0]), float(step.target_xy[1])))
+        self._publish_state(force=True)
 
     def _publish_command(self, cmd) -> None:
         from pomona.io import to_ros
@@ -101,12 +97,13 @@ class FollowNode:
     def _publish_state(self, force: bool) -> None:
         from pomona.viz.scene_msgs import state_string
 
+        if self.follower is None:
+            return
         sup = self.follower.supervisor
-        for tr in sup.transitions[self._n_transitions:]:
+        for tr in sup.transitions:
             self.ros.write("/follow/transitions", 0, state_string(f"{tr.old.value} -> {tr.new.value}: {tr.reason}"))
             self.ros.log.info(f"{tr.old.value} -> {tr.new.value}: {tr.reason}")
         del sup.transitions[:]  # published and logged: a node running for days keeps none
-        self._n_transitions = 0
         if force or sup.state is not self._state:
             self._state = sup.state
             self.ros.write("/follow/state", 0, state_string(sup.state.value))
@@ -121,3 +118,37 @@ class FollowNode:
             self.ros.log.info("stopping: sent a zero cmd_vel" + ("" if acked else " (not acknowledged within 0.5 s)"))
         except Exception as exc:  # noqa: BLE001 — the context may be gone when the node is used without run_node
             self.ros.log.warning(f"could not send the last zero cmd_vel ({exc})")
+
+
+class FollowNode(FollowOutputs):
+    """The following node on a 2D lidar (see the module docstring)."""
+
+    def __init__(self, *, model: str = "torso", config_file: str = "", overrides: list[str] | None = None) -> None:
+        from pomona.follow.config import FollowConfig
+        from pomona.follow.follower import Follower
+
+        self.ros = ros = PomonaNode(NAME)
+        model = ros.param("model", model, "person model file, or a shipped model: torso, legs")
+        threshold = float(ros.param("threshold", math.nan, "detection threshold (NaN: the model's)"))
+        rate = control_rate(ros)
+        config_file = ros.param("config_file", config_file, "a Pomona YAML of FollowConfig ('' = none)")
+        cfg = ros.load_config(FollowConfig(), config_file=config_file, overrides=overrides)
+        self.follower = Follower(model, cfg, threshold=None if math.isnan(threshold) else threshold)
+        self._add_outputs()
+        self.input = ScanInput(ros, self.on_scan)
+        ros.timer(1.0 / rate, self.on_timer, on_error=self.fail_safe)
+        ros.log.info(f"following on {self.input.scan_topic} with model {model!r}; cmd_vel at {rate:g} Hz")
+
+    def on_scan(self, scan: LaserScan, pose: np.ndarray | None, arrived_ns: int) -> None:
+        """Run the follower on one scan (received at ``arrived_ns``, node clock); publish command, target, state."""
+        self.follower.tick(arrived_ns)
+        step = self.ros.pipeline(self.follower.on_scan, scan, pose, arrived_ns)
+        self._publish_step(step, scan.stamp_ns, scan.frame_id)
+
+
+def control_rate(ros: PomonaNode) -> float:
+    """The ``control_rate`` parameter (Hz, > 0): ``cmd_vel`` and the stale-input check between inputs."""
+    rate = float(ros.param("control_rate", 50.0, "Hz: cmd_vel and the stale-input check between scans"))
+    if not (math.isfinite(rate) and rate > 0):
+        raise ValueError(f"parameter control_rate must be a positive number of Hz, got {rate}")
+    return rate

@@ -21,6 +21,7 @@ from pomona.ros.runtime import import_rclpy
 NODES = {
     "people": ("pomona.ros.people", "PeopleNode"),
     "follow": ("pomona.ros.follow", "FollowNode"),
+    "follow-rgbd": ("pomona.ros.follow_rgbd", "RgbdFollowNode"),
     "trunks": ("pomona.ros.trunks", "TrunksNode"),
     "navline": ("pomona.ros.navline", "NavLineNode"),
 }

@@ -112,6 +112,7 @@ class PomonaNode:
         first = build_config(model, base=base, config_file=config_file, overrides=overrides,
                              source=f"{self.node.get_name()} config")
         declared = list(flatten(first))
+        self._check_unknown_config({f"config.{key}" for key, _, _ in declared})
         changed = {}
         for key, value, description in declared:
             got = self.param(f"config.{key}", value, description)
@@ -120,6 +121,21 @@ class PomonaNode:
         final = build_config(model, base=first, changed=changed, source=f"{self.node.get_name()} parameters")
         self._show_derived(declared, final)
         return final
+
+    def _check_unknown_config(self, known: set[str]) -> None:
+        """A ``config.*`` parameter given (``-p``, a params file) that names no config leaf is an error, not ignored.
+
+        rclpy keeps a parameter nobody declares without a word; a misspelt ``config.supervisor.stale_after_s`` (it is
+        ``config.follow.supervisor.stale_after_s`` on the RGB-D node) would leave the default in force unseen.
+        """
+        given = getattr(self.node, "_parameter_overrides", {})  # rclpy's overrides from the command line and files
+        unknown = sorted(n for n in given if n.startswith("config.") and n not in known)
+        if unknown:
+            import difflib
+
+            hints = [f"{n} (did you mean {m[0]}?)" if (m := difflib.get_close_matches(n, sorted(known), 1, 0.6)) else n
+                     for n in unknown]
+            raise ValueError(f"unknown config parameter(s) for {self.node.get_name()}: {', '.join(hints)}")
 
     def _show_derived(self, declared, final: BaseModel) -> None:
         """Set the ``config.*`` parameters whose values were derived anew (a spacing from a trellis type)."""

@@ -85,6 +85,23 @@ class LivePoses:
         return series.at(stamp)
 
 
+def checked_odometry(msg: Any, poses: LivePoses, log) -> Odometry:
+    """A decoded ``nav_msgs/Odometry`` as :class:`Odometry`, checked: a non-finite pose raises ``ValueError`` (the
+    message is dropped); a stamp more than 1 s before the newest buffered clears ``poses`` (a clock reset, a replay
+    started again), logged on ``log``."""
+    from pomona.io.convert import odometry_from_msg
+
+    od = odometry_from_msg(msg)
+    p = od.pose.position
+    if not (np.isfinite(p).all() and np.isfinite(od.pose.quaternion).all()):
+        raise ValueError(f"Odometry pose is not finite (position {np.round(p, 3).tolist()})")
+    if poses.newest_ns is not None and od.stamp_ns < poses.newest_ns - 10**9:
+        log.warning(f"odometry went back {(poses.newest_ns - od.stamp_ns) * 1e-9:.1f} s "
+                    "(a clock reset or a replay started again): the pose buffer starts anew")
+        poses.clear()
+    return od
+
+
 class TfMount:
     """The static base → laser transform from ``/tf_static`` messages (rosbags TFMessage objects)."""
 
@@ -103,11 +120,15 @@ class TfMount:
 
     def lookup(self, base: str, laser: str) -> np.ndarray | None:
         """``(x, y, yaw)`` of ``laser`` in ``base``, or None while the tree does not link them."""
+        m = self.lookup_pose(base, laser)
+        return None if m is None else np.array([m.position[0], m.position[1], _yaw(np.asarray(m.quaternion))])
+
+    def lookup_pose(self, base: str, child: str):
+        """The 3D pose (``position``, ``quaternion``) of ``child`` in ``base``, or None while the tree does not link them."""
         try:
-            m = self.buffer.lookup(base, laser)
+            return self.buffer.lookup(base, child)
         except Exception:  # noqa: BLE001 — not (yet) in the tree
             return None
-        return np.array([m.position[0], m.position[1], _yaw(np.asarray(m.quaternion))])
 
 
 class PoseGate:

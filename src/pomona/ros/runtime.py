@@ -33,3 +33,14 @@ def ros_available() -> tuple[bool, str]:
     except RosUnavailable as exc:
         return False, str(exc)
     return True, ""
+
+
+def fastdds_profile() -> "Path":
+    """The packaged Fast DDS profile for camera images between processes (a 32 MB shared-memory segment).
+
+    Set ``FASTRTPS_DEFAULT_PROFILES_FILE`` to it for every process on the robot; why and what it changes:
+    the XML's comment and ``benchmarks/bench_ros_rgbd.py``.
+    """
+    from pathlib import Path
+
+    return Path(__file__).with_name("fastdds_large_images.xml")

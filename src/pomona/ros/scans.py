@@ -31,10 +31,9 @@ from collections.abc import Callable
 
 import numpy as np
 
-from pomona.io.convert import odometry_from_msg
 from pomona.ros.checks import ScanIntake, invalid_fraction
 from pomona.ros.node import PomonaNode
-from pomona.ros.poses import LivePoses, PoseGate, TfMount
+from pomona.ros.poses import LivePoses, PoseGate, TfMount, checked_odometry
 from pomona.ros.tf_poses import LiveTfPoses
 from pomona.types import LaserScan
 
@@ -129,14 +128,7 @@ class ScanInput:
         self._run(self.gate.add_scan(scan, self.ros.now_ns() * 1e-9))
 
     def _on_odom(self, msg) -> None:
-        od = odometry_from_msg(msg)
-        p = od.pose.position
-        if not (np.isfinite(p).all() and np.isfinite(od.pose.quaternion).all()):
-            raise ValueError(f"Odometry pose is not finite (position {np.round(p, 3).tolist()})")
-        if self.poses is not None and self.poses.newest_ns is not None and od.stamp_ns < self.poses.newest_ns - 10**9:
-            self.ros.log.warning(f"odometry went back {(self.poses.newest_ns - od.stamp_ns) * 1e-9:.1f} s "
-                                 "(a clock reset or a replay started again): the pose buffer starts anew")
-            self.poses.clear()
+        od = checked_odometry(msg, self.poses, self.ros.log)
         self._child = od.child_frame_id
         self._update_mount()
         self._run(self.gate.add_odometry(od))

@@ -21,7 +21,7 @@ class CameraStream:
         self.sim = sim
         self.cfg = cfg
         self.ns = ns
-        self.frame = f"{cfg.name}_optical_frame"
+        self.frame = optical_frame(cfg)
         self.K = intrinsics(cfg)
         n = int(np.floor(sim.duration * cfg.rate_hz + 1e-9)) + 1
         self.times = np.arange(n) / cfg.rate_hz
@@ -31,34 +31,54 @@ class CameraStream:
 
     def topics(self) -> dict[str, str]:
         """Topic → message type written by this camera."""
-        base = f"/{self.cfg.name}"
-        out = {f"{base}/color/image_raw": "sensor_msgs/msg/Image", f"{base}/color/camera_info": "sensor_msgs/msg/CameraInfo"}
-        if self.cfg.depth:
-            out[f"{base}/depth/image_raw"] = "sensor_msgs/msg/Image"
-        return out
+        return camera_topics(self.cfg)
 
     def static_transform(self, stamp_ns: int) -> Transform:
         """``base_link`` → optical frame."""
-        from pomona.geometry import matrix_to_quat
-
-        pose = Pose3D(np.asarray(self.cfg.xyz, float), matrix_to_quat(optical_rotation(self.cfg)))
-        return Transform(stamp_ns, "base_link", self.frame, pose, static=True)
+        return camera_static_transform(self.cfg, stamp_ns)
 
     def write_until(self, bag, until_ns: int) -> None:
         """Render and write every frame stamped at or before ``until_ns``."""
-        base = f"/{self.cfg.name}"
         while self._next < len(self.times) and self.ns(self.times[self._next]) <= until_ns:
             t = float(self.times[self._next])
             stamp = self.ns(t)
             self.sim.pose_world(t)
             rgb, depth = self.renderer.render()
-            bag.write(f"{base}/color/image_raw", stamp, to_ros.image_msg(Image(stamp, self.frame, rgb, "rgb8")))
-            bag.write(f"{base}/color/camera_info", stamp,
-                      to_ros.camera_info_msg(stamp, self.frame, self.cfg.width, self.cfg.height, self.K))
-            if depth is not None:
-                bag.write(f"{base}/depth/image_raw", stamp, to_ros.image_msg(Image(stamp, self.frame, depth, "32FC1")))
+            write_camera_frame(bag, self.cfg, self.K, stamp, stamp, rgb, depth)
             self._next += 1
 
     def close(self) -> None:
         """Free the renderer."""
         self.renderer.close()
+
+
+def optical_frame(cfg: CameraConfig) -> str:
+    """The camera's optical frame id (``name_optical_frame``, RealSense-like)."""
+    return f"{cfg.name}_optical_frame"
+
+
+def camera_topics(cfg: CameraConfig) -> dict[str, str]:
+    """Topic → message type of one camera: colour, camera info and (with depth) the aligned depth image."""
+    base = f"/{cfg.name}"
+    out = {f"{base}/color/image_raw": "sensor_msgs/msg/Image", f"{base}/color/camera_info": "sensor_msgs/msg/CameraInfo"}
+    if cfg.depth:
+        out[f"{base}/depth/image_raw"] = "sensor_msgs/msg/Image"
+    return out
+
+
+def camera_static_transform(cfg: CameraConfig, stamp_ns: int) -> Transform:
+    """``base_link`` → the camera's optical frame (its mount)."""
+    from pomona.geometry import matrix_to_quat
+
+    pose = Pose3D(np.asarray(cfg.xyz, float), matrix_to_quat(optical_rotation(cfg)))
+    return Transform(stamp_ns, "base_link", optical_frame(cfg), pose, static=True)
+
+
+def write_camera_frame(bag, cfg: CameraConfig, K: np.ndarray, log_ns: int, stamp_ns: int, rgb: np.ndarray,
+                       depth: np.ndarray | None) -> None:
+    """One frame of ``cfg`` into ``bag`` at log time ``log_ns``: colour (rgb8), camera info, depth (32FC1, m)."""
+    base, frame = f"/{cfg.name}", optical_frame(cfg)
+    bag.write(f"{base}/color/image_raw", log_ns, to_ros.image_msg(Image(stamp_ns, frame, rgb, "rgb8")))
+    bag.write(f"{base}/color/camera_info", log_ns, to_ros.camera_info_msg(stamp_ns, frame, cfg.width, cfg.height, K))
+    if depth is not None:
+        bag.write(f"{base}/depth/image_raw", log_ns, to_ros.image_msg(Image(stamp_ns, frame, depth, "32FC1")))

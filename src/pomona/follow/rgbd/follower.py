@@ -63,7 +63,7 @@ class RgbdFollower:
                             detector=detector, gallery=gallery, target_person=target_person)
         self.lock = RgbdLock(camera, self.config, parts.tracker, parts.verifier, parts.embedder, parts.keypoints,
                              parts.detector)
-        self.supervisor = Supervisor(self.config.follow.supervisor)
+        self.supervisor = Supervisor(self.config.follow.supervisor, input_name="frame")
         self.path = TargetPath(self.config.follow.pursuit)
         self.command = STOPPED
         self._last_stamp: int | None = None

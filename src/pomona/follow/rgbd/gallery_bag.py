@@ -20,6 +20,7 @@ import numpy as np
 from pomona.errors import InputError
 from pomona.follow.rgbd.box import Box
 from pomona.follow.rgbd.gallery import MIN_VIEWS, Gallery
+from pomona.follow.rgbd.pairing import depth_metres, rgb_array
 
 VIEW_HEADER = ("person", "stamp_ns", "x", "y", "w", "h")
 
@@ -45,22 +46,6 @@ def read_views(path: str | Path) -> list[tuple[str, int, Box]]:
     if not out:
         raise InputError("lists no view", path=path)
     return out
-
-
-def _rgb(img) -> np.ndarray:
-    if img.encoding == "rgb8":
-        return np.asarray(img.data, np.uint8)
-    if img.encoding == "bgr8":
-        return np.ascontiguousarray(np.asarray(img.data, np.uint8)[..., ::-1])
-    raise InputError(f"colour images must be rgb8 or bgr8, not {img.encoding}")
-
-
-def _metres(img) -> np.ndarray:
-    if img.encoding == "32FC1":
-        return np.asarray(img.data, np.float32)
-    if img.encoding in ("16UC1", "mono16"):
-        return np.asarray(img.data, np.float32) * np.float32(1e-3)
-    raise InputError(f"depth images must be 32FC1 (m) or 16UC1 (mm), not {img.encoding}")
 
 
 def _nearest(stamps: np.ndarray, t: int) -> int:
@@ -96,12 +81,12 @@ def build_gallery_from_recording(recording: str | Path, views: str | Path, embed
         if abs(int(c_stamps[k]) - stamp) > tolerance_ns:
             raise InputError(f"no colour frame within {tolerance_ns * 1e-6:.0f} ms of {stamp} (view of {person!r})",
                              path=recording)
-        rgb = _rgb(colour[k])
+        rgb = rgb_array(colour[k])
         d = None
         if depth:
             j = _nearest(d_stamps, int(c_stamps[k]))
             if abs(int(d_stamps[j]) - int(c_stamps[k])) <= tolerance_ns:
-                d = _metres(depth[j])
+                d = depth_metres(depth[j])
                 if d.shape != rgb.shape[:2]:
                     raise InputError(f"depth {d.shape} is not aligned to colour {rgb.shape[:2]}", path=recording)
         if box.clip(rgb.shape[1], rgb.shape[0]) is None:
