@@ -137,6 +137,51 @@ def test_node_trunks_equal_the_offline_detection_latched_with_bad_messages_dropp
         peer.destroy()
 
 
+@pytest.mark.tf2
+def test_the_lidar_mount_from_tf_static_overrides_wrong_parameters(trellis_bag, rclpy_context):
+    """`/tf_static` (the recording's base_link → laser) is published and the mount parameters are wrong by 0.2 m
+    and 5°: the node takes the mount from TF, and its trunks equal `detect_recording`'s; with mount_from_tf off
+    the wrong parameters are used and the trunks move."""
+    import rclpy
+
+    from pomona.io import to_ros
+    from pomona.io.reader import open_recording
+    from pomona.ros.trunks import TrunksNode
+    from pomona.ros.wire import encode
+
+    path, result, _, msgs = trellis_bag
+    with open_recording(path) as rec:
+        static = encode(to_ros.tf_message(list(rec.transforms("/tf_static"))), "tf2_msgs/msg/TFMessage")
+    got = {}
+    for from_tf in (True, False):
+        rclpy.shutdown()
+        rclpy.init(args=["x", "--ros-args", "-p", "idle_s:=0.0", "-p", "mount_xyz:=[0.0, -0.7, 1.0]",
+                         "-p", "mount_rpy_deg:=[90.0, 0.0, -85.0]", "-p", f"mount_from_tf:={str(from_tf).lower()}"])
+        peer = Peer()
+        node = TrunksNode(overrides=["trellis=I"])
+        peer.executor.add_node(node.ros.node)
+        try:
+            peer.publisher("/tf_static", "tf2_msgs/msg/TFMessage", "latched").publish(static)
+            for topic, msgtype in TYPES.items():
+                peer.publisher(topic, msgtype)
+                assert peer.wait_matched(topic, 1, 10.0)
+            for i, (topic, raw, _, _) in enumerate(msgs):
+                n = node.ros.received[topic[1:]]
+                peer.pubs[topic].publish(raw)
+                assert peer.spin_until(lambda: node.ros.received[topic[1:]] > n, 5.0), f"message {i} on {topic} lost"
+            if from_tf:
+                assert peer.spin_until(lambda: node.current_mount("laser")[1] == "/tf_static", 5.0)
+            fut = node.detect("test")
+            assert fut is not None and fut.result(timeout=30) is not None
+            got[from_tf] = node.result.trunks
+        finally:
+            node.close()
+            node.ros.destroy()
+            peer.destroy()
+    np.testing.assert_allclose(got[True][:, 1:], result.trunks[:, 1:], rtol=0, atol=1e-9)
+    assert got[False].shape != result.trunks.shape or np.abs(got[False][:, 1:] - result.trunks[:, 1:]).max() > 0.05
+
+
 @pytest.mark.slow
 def test_child_process_node_on_a_stream_that_stops_mid_row(trellis_bag, node_log_dir, tmp_path, rclpy_context):
     """`pomona ros trunks` in its own process, fed the first 6 s (of 10) at the recording's pace, then nothing: it keeps

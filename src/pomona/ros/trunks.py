@@ -35,10 +35,12 @@ sensor_msgs/LaserScan, sensor-data QoS; checked as in :mod:`pomona.ros.checks`),
 Parameters: ``config_file`` and :class:`~pomona.trunks.pipeline.TrunkPipelineConfig`
 under ``config.`` (lidar-only: ``config.image.enabled`` must not be true);
 ``mount_xyz`` / ``mount_rpy_deg`` — the lidar mount ``base_link → laser`` (m; roll,
-pitch, yaw in deg). Offline it comes from ``/tf_static``; ``tf2_msgs`` has no PyPI
-wheel, so live it is these parameters, default the simulator's trellis vehicle
-(``[0, -0.5, 1.0]``, ``[90, 0, -90]``: scan plane vertical, across the row to the
-right). ``idle_s``, ``max_scans`` (100,000: 22 min at 75 Hz), ``max_poses`` (200,000),
+pitch, yaw in deg), default the simulator's trellis vehicle (``[0, -0.5, 1.0]``,
+``[90, 0, -90]``: scan plane vertical, across the row to the right). Offline the mount
+comes from ``/tf_static``; live too with ``mount_from_tf`` (default true, where
+``tf2_msgs`` is built: ``pomona ros build-tf2``): when ``/tf_static`` links
+``base_frame`` (``base_link``) to the scans' frame, that transform is the mount and the
+parameters are not used; otherwise they are (logged at each detection). ``idle_s``, ``max_scans`` (100,000: 22 min at 75 Hz), ``max_poses`` (200,000),
 ``out`` (a CSV ``row,x,y`` as ``pomona trunks detect --out`` writes, rewritten on each
 detection; "" none). Defaults derived from another field (``hsmm.mean_spacing_m`` from
 ``trellis``) are derived from the parameters' values (:func:`pomona.ros.params.set_fields`).
@@ -88,9 +90,10 @@ class TrunksNode:
         rpy = vector_param(p("mount_rpy_deg", [90.0, 0.0, -90.0], "lidar mount base_link → laser: roll, pitch, "
                              "yaw (deg)"), "mount_rpy_deg", "roll, pitch, yaw")
         self.mount = mount_matrix(xyz, rpy)
-        if xyz.tolist() == [0.0, -0.5, 1.0] and rpy.tolist() == [90.0, 0.0, -90.0]:
-            ros.log.warning("mount_xyz / mount_rpy_deg are the defaults, the simulated vehicle's lidar mount: set them "
-                            "to your robot's base_link → laser, or the trunks are placed wrongly")
+        self._default_mount = xyz.tolist() == [0.0, -0.5, 1.0] and rpy.tolist() == [90.0, 0.0, -90.0]
+        self.base_frame = p("base_frame", "base_link", "the vehicle frame the poses give (for the /tf_static mount)")
+        self.tf = self._tf_mount(bool(p("mount_from_tf", True, "take the lidar mount from /tf_static when it links "
+                                        "base_frame to the scans' frame (needs tf2_msgs)")))
         self.idle_s = float(p("idle_s", 2.0, "s without a scan: detect on everything buffered (<= 0: never)"))
         self.buffer = StreamBuffer(int(p("max_scans", 100_000, "scans kept (the oldest go beyond)")),
                                    int(p("max_poses", 200_000, "poses kept (the oldest go beyond)")))
@@ -109,8 +112,35 @@ class TrunksNode:
         ros.subscribe("/trunks/detect", "std_msgs/msg/String", self.on_request, "reliable")
         ros.timer(0.1, self.on_timer)
         ros.log.info(f"trunks from {self.scan_topic} with poses on {self.pose_topic} ({self.pose_type}), trellis "
-                     f"{cfg.trellis}; lidar mount xyz {xyz.tolist()} m, rpy {rpy.tolist()}° (parameters: no tf2_msgs); "
+                     f"{cfg.trellis}; lidar mount " + ("from /tf_static, else " if self.tf is not None else "")
+                     + f"xyz {xyz.tolist()} m, rpy {rpy.tolist()}°; "
                      f"detecting when no scan came for {self.idle_s:g} s or on trunks/detect")
+
+    def _tf_mount(self, wanted: bool):
+        """A :class:`~pomona.ros.poses.TfMount` fed by ``/tf_static``, or None (not wanted, or no tf2_msgs)."""
+        from pomona.ros.poses import TfMount
+        from pomona.ros.runtime import RosUnavailable
+
+        if not wanted:
+            return None
+        try:
+            tf = TfMount()
+            self.ros.subscribe("/tf_static", "tf2_msgs/msg/TFMessage", tf.add_message, "latched")
+        except RosUnavailable:
+            self.ros.log.info("tf2_msgs is not installed (pomona ros build-tf2 builds it): the lidar mount comes from "
+                              "mount_xyz / mount_rpy_deg")
+            return None
+        return tf
+
+    def current_mount(self, scan_frame: str) -> tuple[np.ndarray, str]:
+        """The 4×4 mount ``base_frame → scan_frame`` in force and where it comes from (``/tf_static`` or parameters)."""
+        from pomona.geometry import se3_matrix
+
+        if self.tf is not None:
+            m = self.tf.lookup_pose(self.base_frame, scan_frame)
+            if m is not None:
+                return se3_matrix(m.position, m.quaternion), "/tf_static"
+        return self.mount, "parameters" + (" (the defaults: the simulated vehicle's)" if self._default_mount else "")
 
     # -- inputs (executor thread) ------------------------------------------------------------------
     def on_scan(self, msg) -> None:
@@ -151,11 +181,11 @@ class TrunksNode:
                               f"{len(self.buffer.poses)} poses)")
             self.buffer.new_scans = 0
             return None
-        snap = self.buffer.snapshot()
-        self._running = self._pool.submit(self._detect, snap, why)
+        snap = self.buffer.snapshot()  # the mount looked up here, on the executor thread that feeds /tf_static
+        self._running = self._pool.submit(self._detect, snap, why, self.current_mount(snap.scans[0].frame_id))
         return self._running
 
-    def _detect(self, snap: Snapshot, why: str):
+    def _detect(self, snap: Snapshot, why: str, mount: tuple[np.ndarray, str]):
         from pomona.errors import InputError
         from pomona.trunks.pipeline import detect_trunks
         from pomona.trunks.recording import assemble_scans
@@ -165,7 +195,11 @@ class TrunksNode:
             scans = scans_in_span(snap.scans, snap.t)  # warnings go to the ROS log (PomonaNode)
             if not scans:
                 raise InputError(f"no scans inside the poses' time span ({len(snap.t)} poses)", topic=self.scan_topic)
-            cloud, _, rows = assemble_scans(scans, snap.t, snap.xyyaw, self.mount, snap.frame, self.cfg.assemble,
+            mount, source = mount
+            if source != "/tf_static" and self._default_mount:
+                self.ros.log.warning("the lidar mount is mount_xyz / mount_rpy_deg's defaults, the simulated vehicle's: "
+                                     "set them (or publish /tf_static) for your robot, or the trunks are placed wrongly")
+            cloud, _, rows = assemble_scans(scans, snap.t, snap.xyyaw, mount, snap.frame, self.cfg.assemble,
                                             topic=self.scan_topic)
             result = detect_trunks(rows, self.cfg, frame=cloud.frame)
         except InputError as exc:
@@ -177,7 +211,8 @@ class TrunksNode:
         self.result, self.detections = result, self.detections + 1
         summary = (f"rows {len(rows) - len(result.skipped)} trunks {len(result.trunks)} skipped {len(result.skipped)} "
                    f"scans {len(snap.scans)} poses {len(snap.t)}")
-        self.ros.log.info(f"{why}: {summary} in frame {result.frame} ({time.perf_counter() - t0:.2f} s)"
+        self.ros.log.info(f"{why}: {summary} in frame {result.frame}, lidar mount from {source} "
+                          f"({time.perf_counter() - t0:.2f} s)"
                           + "".join(f"; row {i} skipped: {reason}" for i, reason in result.skipped))
         self._publish(result, snap.stamp_ns, summary)
         self._write_csv(result)
@@ -227,6 +262,7 @@ class TrunksNode:
         self.wait_idle()
         self._pool.shutdown(wait=True)
         if self.buffer.new_scans and self.buffer.scans and len(self.buffer.poses) >= 2:
-            self._detect(self.buffer.snapshot(), "shutting down")
+            snap = self.buffer.snapshot()
+            self._detect(snap, "shutting down", self.current_mount(snap.scans[0].frame_id))
         self.ros.log.info(f"{self.detections} detection(s); messages received per topic: "
                           + ", ".join(f"{k} {v}" for k, v in sorted(self.ros.received.items())))
