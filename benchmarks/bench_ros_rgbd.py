@@ -73,7 +73,10 @@ def load(path: Path):
         m = rec.tf_buffer().lookup("base_link", "camera_optical_frame")
         camera = camera_from_recording(rec, rgbd_topics(rec))
     xyz, rpy = mount_from_optical(se3_matrix(m.position, m.quaternion))
-    pairs = [(msgs[k][1], msgs[k + 1][1]) for k in range(0, len(msgs) - 1, 2)]
+    colour = [m for t, m in msgs if t == "/" + COLOUR]
+    depth = {(m.header.stamp.sec, m.header.stamp.nanosec): m for t, m in msgs if t == "/" + DEPTH}
+    pairs = [(c, depth[(c.header.stamp.sec, c.header.stamp.nanosec)]) for c in colour
+             if (c.header.stamp.sec, c.header.stamp.nanosec) in depth]
     return pairs, info, "[" + ",".join(repr(float(v)) for v in (*xyz, *rpy)) + "]", camera
 
 

@@ -4,6 +4,7 @@ stale input."""
 from __future__ import annotations
 
 import csv
+import re
 import tempfile
 import time
 from pathlib import Path
@@ -216,12 +217,16 @@ def test_zero_velocity_when_the_frames_stop(node_log_dir, rgbd_bag, rclpy_contex
     cmds = peer.got["cmd_vel"]
     after = [(t - t_last, m.linear.x, m.angular.z) for t, m in cmds if t > t_last]
     assert len(after) >= 40, "the timer publishes cmd_vel at 50 Hz without frames"
-    assert f"stopped: {len(msgs) + 1} messages received, 0 dropped" in log  # every image and the camera info
+    n = len(msgs) // 2  # every image arrived and was handled, none dropped
+    assert re.search(rf"camera/color/image_raw [\d.]+ / [\d.]+ ms over {n};", log), log[-600:]
+    assert re.search(rf"camera/depth/image_raw [\d.]+ / [\d.]+ ms over {n};", log), log[-600:]
+    assert " 0 dropped" in log
     zero_from = next(dt for dt, v, w in after if v == 0.0 and w == 0.0 and all(
         v2 == 0.0 and w2 == 0.0 for dt2, v2, w2 in after if dt2 >= dt))
     assert zero_from <= 1.0, f"zero velocity only {zero_from:.3f} s after the last frame"  # loose: two processes
     assert peer.got["follow/state"][-1][1].data == "failsafe", log
-    assert "-> failsafe: no frame for" in log
+    gaps = [int(g) for g in re.findall(r"-> failsafe: no frame for (\d+) ms", log)]
+    assert gaps and 200 < gaps[-1] <= 200 + 3 * 20, f"the node saw the stale input after {gaps} ms"  # its own clock
     assert any(m.linear.x != 0.0 for t, m in cmds if t <= t_last), "the robot was commanded to move " + log[-2000:]
     assert np.isfinite([(m.linear.x, m.angular.z) for _, m in cmds]).all()
 

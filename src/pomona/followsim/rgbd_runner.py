@@ -18,7 +18,7 @@ localisation error, collisions, emergency stops). The emergency stops' truth is
 taken from the scenario's lidar (cast, not used by the follower). With ``out`` the run
 is also written as an MCAP (:class:`~pomona.followsim.mcap.FollowBag`): the frames as
 rendered, odometry, TF, commands and states — a recording ``pomona follow replay
---sensor rgbd`` and ``pomona ros follow_rgbd`` read.
+--sensor rgbd`` and ``pomona ros follow-rgbd`` read.
 
 Like the lidar runner, it imports both the simulator and the pipelines: test and
 benchmark machinery, never imported by a pipeline.

@@ -136,6 +136,9 @@ class FollowNode(FollowOutputs):
         self.follower = Follower(model, cfg, threshold=None if math.isnan(threshold) else threshold)
         self._add_outputs()
         self.input = ScanInput(ros, self.on_scan)
+        if self.input.poses is None:
+            ros.log.warning("neither odom_topic nor fixed_frame is set: the robot is taken as static, so the target's "
+                            "path is kept in a frame that moves with it — set one on a robot that drives")
         ros.timer(1.0 / rate, self.on_timer, on_error=self.fail_safe)
         ros.log.info(f"following on {self.input.scan_topic} with model {model!r}; cmd_vel at {rate:g} Hz")
 

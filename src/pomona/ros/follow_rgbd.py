@@ -1,4 +1,4 @@
-"""``pomona ros follow_rgbd``: follow the worker with an RGB-D camera — seed 001's path on the same supervisor.
+"""``pomona ros follow-rgbd``: follow the worker with an RGB-D camera — seed 001's path on the same supervisor.
 
 The node runs :class:`~pomona.follow.rgbd.follower.RgbdFollower` — the object ``pomona
 follow replay --sensor rgbd`` runs over a recording: ``on_frame(frame, base_pose,
@@ -55,9 +55,10 @@ class RgbdFollowNode(FollowOutputs):
         else:
             self.config.lock.acquire = True
         self.kwargs = self._gallery(gallery, person)
-        self.follower = None  # built when the camera is known (its model, the detector's focal lengths)
+        self.follower = None  # in force once built and started (zero is sent until then)
+        self._built = None  # built when the camera is known (its model, the detector's focal lengths)
         self._add_outputs()
-        self.input = RgbdInput(ros, self.on_frame)
+        self.input = RgbdInput(ros, self.on_frame, on_camera=self.on_camera)
         ros.timer(1.0 / rate, self.on_timer, on_error=self.fail_safe)
         ros.log.info(f"following on {self.input.color_topic} + {self.input.depth_topic}; cmd_vel at {rate:g} Hz; "
                      + ("lock on the given box" if self.init_box else "lock on the nearest person 1-3 m ahead"))
@@ -78,14 +79,24 @@ class RgbdFollowNode(FollowOutputs):
         g.check_embedder(make_embedder(self.config))
         return {"gallery": g, "target_person": person}
 
-    def on_frame(self, camera, frame: RgbdFrame, pose: np.ndarray | None, arrived_ns: int) -> None:
-        """Run the follower on one frame (received at ``arrived_ns``, node clock); publish command, target, state."""
-        if self.follower is None:
-            from pomona.follow.rgbd.follower import RgbdFollower
+    def on_camera(self, camera) -> None:
+        """The camera is known (first CameraInfo and the mount): build the follower now, not on the first frame."""
+        from pomona.follow.rgbd.follower import RgbdFollower
 
-            self.follower = RgbdFollower(camera, self.config, **self.kwargs)
+        self._built = RgbdFollower(camera, self.config, **self.kwargs)
+
+    def on_frame(self, camera, frame: RgbdFrame, pose: np.ndarray | None, arrived_ns: int) -> None:
+        """Run the follower on one frame (received at ``arrived_ns``, node clock); publish command, target, state.
+
+        With ``init_box`` the lock starts on the first frame; if that fails (a box outside the image) the frame is
+        dropped with the reason and the next frame tries again.
+        """
+        if self.follower is None:
+            if self._built is None:
+                self.on_camera(camera)
             if self.init_box is not None:
-                self.follower.start(frame, self.init_box)
+                self._built.start(frame, self.init_box)
+            self.follower = self._built
         self.follower.tick(arrived_ns)
         rstep = self.ros.pipeline(self.follower.on_frame, frame, pose, arrived_ns)
         self._publish_step(rstep.step, frame.stamp_ns, self.input.base_frame)

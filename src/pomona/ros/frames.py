@@ -37,7 +37,7 @@ import numpy as np
 from pomona.follow.rgbd.pairing import FramePairer, depth_metres, rgb_array
 from pomona.ros.node import PomonaNode
 from pomona.ros.poses import LivePoses, PoseGate, TfMount, checked_odometry
-from pomona.ros.tf_poses import LiveTfPoses
+from pomona.ros.tf_poses import LiveTfPoses, feed_tf
 
 IMAGE = "sensor_msgs/msg/Image"
 
@@ -45,8 +45,8 @@ IMAGE = "sensor_msgs/msg/Image"
 class RgbdInput:
     """Subscriptions, pairing, camera model and pose gating for one RGB-D camera (see the module docstring)."""
 
-    def __init__(self, ros: PomonaNode, handle: Callable) -> None:
-        self.ros, self.handle = ros, handle
+    def __init__(self, ros: PomonaNode, handle: Callable, on_camera: Callable | None = None) -> None:
+        self.ros, self.handle, self.on_camera = ros, handle, on_camera
         p = ros.param
         self.color_topic = p("color_topic", "camera/color/image_raw", "colour sensor_msgs/Image (rgb8, bgr8)")
         self.depth_topic = p("depth_topic", "camera/aligned_depth_to_color/image_raw",
@@ -76,7 +76,8 @@ class RgbdInput:
         self.gate = PoseGate(self.poses)
         self.camera = None
         self._info = None
-        self.tf = None
+        self.tf = None  # /tf_static without /tf: the camera mount and the odometry's child → base_frame
+        self._mount_key: tuple | None = None
         self.processed = 0
         ros.subscribe(self.color_topic, IMAGE, self._on_colour, image_qos)
         ros.subscribe(self.depth_topic, IMAGE, self._on_depth, image_qos)
@@ -85,13 +86,29 @@ class RgbdInput:
             ros.subscribe("/tf", "tf2_msgs/msg/TFMessage", self._on_tf, "tf")
             ros.subscribe("/tf_static", "tf2_msgs/msg/TFMessage", self._on_tf_static, "latched")
         else:
-            if self.mount is None:  # the mount from /tf_static: tf2_msgs is needed
-                self.tf = TfMount()
-                ros.subscribe("/tf_static", "tf2_msgs/msg/TFMessage", self._on_mount_tf, "latched")
+            if self.mount is None or self.poses is not None:  # the camera mount, the odometry child's mount
+                self._subscribe_tf_static(required=self.mount is None)
             if self.poses is not None:
                 ros.subscribe(odom, "nav_msgs/msg/Odometry", self._on_odom, "sensor")
         if self.poses is not None:
             ros.timer(0.05, self._expire)
+        else:
+            ros.log.warning("neither odom_topic nor fixed_frame is set: the robot is taken as static, so the target's "
+                            "path and the bystanders are tracked in a frame that moves with it — set one on a robot "
+                            "that drives")
+
+    def _subscribe_tf_static(self, required: bool) -> None:
+        """``/tf_static`` into a :class:`TfMount`; without tf2_msgs an error if the camera mount needs it."""
+        from pomona.ros.runtime import RosUnavailable
+
+        try:
+            self.tf = TfMount()
+            self.ros.subscribe("/tf_static", "tf2_msgs/msg/TFMessage", self._on_mount_tf, "latched")
+        except RosUnavailable as exc:
+            self.tf = None
+            if required:
+                raise RosUnavailable(f"{exc}; or give the camera mount with the camera_mount parameter") from None
+            self.ros.log.info("tf2_msgs is not installed: the odometry's child frame is taken as base_frame")
 
     # -- the camera model ---------------------------------------------------------------------------
     def _on_info(self, msg) -> None:
@@ -105,6 +122,7 @@ class RgbdInput:
     def _on_mount_tf(self, msg) -> None:
         self.tf.add_message(msg)
         self._resolve_camera()
+        self._update_odom_mount(self._mount_key[0] if self._mount_key else "")
 
     def _mount_pose(self, frame: str):
         if self.tf_poses is not None:
@@ -134,6 +152,8 @@ class RgbdInput:
         c = self.camera.config
         self.ros.log.info(f"camera {c.width}×{c.height}, fx {c.fx:.1f}, mount xyz {np.round(c.xyz, 3).tolist()} "
                           f"rpy {np.round(c.rpy_deg, 2).tolist()} deg in {self.base_frame}")
+        if self.on_camera is not None:
+            self.on_camera(self.camera)
 
     # -- images ---------------------------------------------------------------------------------------
     def _on_colour(self, msg) -> None:
@@ -160,20 +180,31 @@ class RgbdInput:
 
     # -- poses ----------------------------------------------------------------------------------------
     def _on_odom(self, msg) -> None:
-        self._run(self.gate.add_odometry(checked_odometry(msg, self.poses, self.ros.log)))
+        od = checked_odometry(msg, self.poses, self.ros.log)
+        self._update_odom_mount(od.child_frame_id)
+        self._run(self.gate.add_odometry(od))
+
+    def _update_odom_mount(self, child: str) -> None:
+        """The odometry's child → ``base_frame`` from ``/tf_static``, as offline
+        (:func:`~pomona.tracking.poses.odometry_poses`): none when the child is ``base_frame`` or TF lacks it."""
+        if self.poses is None or self.tf_poses is not None:
+            return
+        key = (child, None if self.tf is None else self.tf.version)
+        if key == self._mount_key:
+            return
+        self._mount_key = key
+        same = not child or child.lstrip("/") == self.base_frame
+        self.poses.mount = None if same or self.tf is None else self.tf.lookup(child.lstrip("/"), self.base_frame)
 
     def _on_tf(self, msg) -> None:
-        try:
-            self.tf_poses.add_message(msg, static=False)
-        finally:
-            self._run(self.gate.resolve())
+        feed_tf(self.ros, self.tf_poses, msg, static=False, then=lambda: self._run(self.gate.resolve()))
 
     def _on_tf_static(self, msg) -> None:
-        try:
-            self.tf_poses.add_message(msg, static=True)
-        finally:
+        def then() -> None:
             self._resolve_camera()
             self._run(self.gate.resolve())
+
+        feed_tf(self.ros, self.tf_poses, msg, static=True, then=then)
 
     def _expire(self) -> None:
         self._run(self.gate.expire(self.ros.now_ns() * 1e-9))

@@ -128,14 +128,19 @@ class PomonaNode:
         rclpy keeps a parameter nobody declares without a word; a misspelt ``config.supervisor.stale_after_s`` (it is
         ``config.follow.supervisor.stale_after_s`` on the RGB-D node) would leave the default in force unseen.
         """
-        given = getattr(self.node, "_parameter_overrides", {})  # rclpy's overrides from the command line and files
+        given = getattr(self.node, "_parameter_overrides", None)  # rclpy's overrides from the command line and files
+        if given is None:  # a private attribute of rclpy's Node (Jazzy): say so rather than stop checking unseen
+            self.log.warning("cannot list the parameters given (rclpy changed): misspelt config.* parameters are "
+                             "not detected")
+            return
         unknown = sorted(n for n in given if n.startswith("config.") and n not in known)
         if unknown:
             import difflib
 
             hints = [f"{n} (did you mean {m[0]}?)" if (m := difflib.get_close_matches(n, sorted(known), 1, 0.6)) else n
                      for n in unknown]
-            raise ValueError(f"unknown config parameter(s) for {self.node.get_name()}: {', '.join(hints)}")
+            raise ValueError(f"unknown config parameter(s) for {self.node.get_name()}: {', '.join(hints)} (a "
+                             "parameters file shared by several nodes: give each node its own section)")
 
     def _show_derived(self, declared, final: BaseModel) -> None:
         """Set the ``config.*`` parameters whose values were derived anew (a spacing from a trellis type)."""

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any
 
 from pomona.errors import PomonaError
@@ -35,12 +36,10 @@ def ros_available() -> tuple[bool, str]:
     return True, ""
 
 
-def fastdds_profile() -> "Path":
+def fastdds_profile() -> Path:
     """The packaged Fast DDS profile for camera images between processes (a 32 MB shared-memory segment).
 
     Set ``FASTRTPS_DEFAULT_PROFILES_FILE`` to it for every process on the robot; why and what it changes:
     the XML's comment and ``benchmarks/bench_ros_rgbd.py``.
     """
-    from pathlib import Path
-
     return Path(__file__).with_name("fastdds_large_images.xml")

@@ -34,7 +34,7 @@ import numpy as np
 from pomona.ros.checks import ScanIntake, invalid_fraction
 from pomona.ros.node import PomonaNode
 from pomona.ros.poses import LivePoses, PoseGate, TfMount, checked_odometry
-from pomona.ros.tf_poses import LiveTfPoses
+from pomona.ros.tf_poses import LiveTfPoses, feed_tf
 from pomona.types import LaserScan
 
 Handler = Callable[[LaserScan, "np.ndarray | None", int], None]  # scan, pose, arrival (node clock, ns)
@@ -101,20 +101,10 @@ class ScanInput:
         return self.mount_param if self.mount_param.any() else None
 
     def _on_tf(self, msg) -> None:
-        restarts = self.tf_poses.restarts
-        try:
-            self.tf_poses.add_message(msg, static=False)
-        finally:
-            if self.tf_poses.restarts != restarts:
-                self.ros.warn("tf restart", "/tf went back more than 1 s (a clock reset or a replay started "
-                              "again): the dynamic transforms start anew")
-            self._run(self.gate.resolve())
+        feed_tf(self.ros, self.tf_poses, msg, static=False, then=lambda: self._run(self.gate.resolve()))
 
     def _on_tf_static(self, msg) -> None:
-        try:
-            self.tf_poses.add_message(msg, static=True)
-        finally:
-            self._run(self.gate.resolve())
+        feed_tf(self.ros, self.tf_poses, msg, static=True, then=lambda: self._run(self.gate.resolve()))
 
     def _on_scan(self, msg) -> None:
         scan = self.intake.take(msg)

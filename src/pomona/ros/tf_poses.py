@@ -112,3 +112,16 @@ class LiveTfPoses:
             return None
         yaw = (_yaw(np.asarray(m.quaternion)) + np.pi) % (2 * np.pi) - np.pi  # wrapped as PoseSeries.at wraps it
         return np.array([m.position[0], m.position[1], yaw])
+
+
+def feed_tf(ros, tf_poses: LiveTfPoses, msg: Any, *, static: bool, then) -> None:
+    """Add one ``/tf`` or ``/tf_static`` message to ``tf_poses`` and call ``then()`` (resolve what waited) even
+    when a transform was refused; a ``/tf`` going back by more than 1 s (:data:`RESTART_NS`) is logged on ``ros``."""
+    restarts = tf_poses.restarts
+    try:
+        tf_poses.add_message(msg, static=static)
+    finally:
+        if tf_poses.restarts != restarts:
+            ros.warn("tf restart", "/tf went back more than 1 s (a clock reset or a replay started again): the "
+                     "dynamic transforms start anew")
+        then()

@@ -72,12 +72,47 @@ def test_pending_halves_are_bounded_and_a_stream_restart_clears_them():
     assert f.stamp_ns == 10 * MS
 
 
+def test_frames_go_forward_a_colour_image_at_or_before_the_last_frame_is_late():
+    p = FramePairer(tolerance_ns=10 * MS)
+    p.add_colour(100 * MS, RGB)
+    assert len(p.add_depth(100 * MS, DEPTH)) == 1
+    assert p.add_colour(95 * MS, RGB) == [] and p.add_colour(100 * MS, RGB) == []  # before / at the last frame
+    assert p.add_depth(92 * MS, DEPTH) == []  # within the tolerance: kept, it could still pair with a later colour
+    assert p.unpaired == 2 and p.pending == 1
+    (f,) = p.add_colour(101 * MS, RGB)
+    assert f.stamp_ns == 101 * MS  # never a frame stamped before the previous one
+
+
+def test_after_a_restart_the_old_streams_stragglers_give_way_to_the_new_stream():
+    """The colour stream restarts at 0 while six depth images of the old stream (about 60 s) are still in flight:
+    the pairing starts anew, the stragglers wait longest and are dropped first, and the new stream pairs."""
+    p = FramePairer(tolerance_ns=5 * MS, max_pending=4)
+    p.add_colour(60 * 10**9, RGB)
+    assert len(p.add_depth(60 * 10**9, DEPTH)) == 1
+    assert p.add_colour(0, RGB) == []  # 60 s back: a new stream
+    for k in range(6):
+        p.add_depth(60 * 10**9 + (k + 1) * 66 * MS, DEPTH)  # the old stream's last depth images arrive late
+    frames = []
+    for k in range(1, 6):
+        frames += p.add_colour(k * 66 * MS, RGB)
+        frames += p.add_depth(k * 66 * MS, DEPTH)
+    assert [f.stamp_ns for f in frames] == [k * 66 * MS for k in range(1, 6)]
+
+
+def test_clear_counts_the_waiting_halves():
+    p = FramePairer()
+    p.add_colour(0, RGB)
+    p.add_colour(50 * MS, RGB)
+    p.clear()
+    assert p.unpaired == 2 and p.pending == 0
+
+
 def test_a_depth_image_not_aligned_to_colour_is_a_clear_error_and_the_next_pair_works():
     p = FramePairer()
     p.add_colour(0, RGB)
     with pytest.raises(InputError, match="not aligned to colour"):
         p.add_depth(0, np.ones((2, 3), np.float32))
-    assert p.pending == 0
+    assert p.pending == 0 and p.unpaired == 2
     p.add_colour(50 * MS, RGB)
     assert len(p.add_depth(50 * MS, DEPTH)) == 1
     with pytest.raises(ValueError):
@@ -157,11 +192,13 @@ def test_replay_from_a_given_box_and_the_bad_options(rgbd_run, tmp_path):
     bag, _ = rgbd_run
     out = tmp_path / "t.csv"
     res = runner.invoke(app, ["follow", "replay", str(bag), "--sensor", "rgbd", "--init-box", "280,100,80,300",
-                              "--out", str(out)])
+                              "--out", str(out), "--odom-topic", "/odom"])
     assert res.exit_code == 0, res.output
-    assert "static robot" in res.output
     rows = list(csv.DictReader(open(out)))
     assert rows[0]["state"] == "follow" and rows[0]["x"]
+    with pytest.warns(UserWarning, match="taken as static"):  # the bag has odometry, and it was not given
+        res = runner.invoke(app, ["follow", "replay", str(bag), "--sensor", "rgbd", "--out", str(out)])
+    assert res.exit_code == 0 and "static robot" in res.output
     for args, why in ((["--init-box", "1,2,3"], "--init-box takes 4"),
                       (["--camera-mount", "a,b"], "--camera-mount takes 6"),
                       (["--model", "torso"], "lidar path's"),
@@ -207,3 +244,26 @@ def test_a_recording_without_camera_info_or_mount_is_a_clear_error(tmp_path):
                               "--out", str(tmp_path / "x.csv")])
     assert res.exit_code == 0, res.output
     assert "1 rows from 1 frames" in res.output
+
+
+def test_a_misaligned_pair_is_skipped_with_a_warning_and_the_replay_goes_on(tmp_path):
+    """As the live node drops it: the first frame's depth has another size, the second frame is fine."""
+    from pomona.io import to_ros
+    from pomona.io.writer import BagWriter
+
+    bag = tmp_path / "m.mcap"
+    K = np.array([[5.0, 0, 2.5], [0, 5, 1.5], [0, 0, 1]])
+    with BagWriter(bag) as w:
+        for topic, kind in (("/camera/color/image_raw", "sensor_msgs/msg/Image"),
+                            ("/camera/depth/image_raw", "sensor_msgs/msg/Image"),
+                            ("/camera/color/camera_info", "sensor_msgs/msg/CameraInfo")):
+            w.add_topic(topic, kind)
+        w.write("/camera/color/camera_info", 1, to_ros.camera_info_msg(1, "cam", 6, 4, K))
+        for t, depth in ((MS, np.ones((2, 3), np.float32)), (70 * MS, DEPTH)):
+            w.write("/camera/color/image_raw", t, to_ros.image_msg(Image(t, "cam", RGB, "rgb8")))
+            w.write("/camera/depth/image_raw", t, to_ros.image_msg(Image(t, "cam", depth, "32FC1")))
+    with pytest.warns(UserWarning, match="not aligned to colour"):
+        res = runner.invoke(app, ["follow", "replay", str(bag), "--sensor", "rgbd", "--camera-mount", "0.5,0,1,0,0,0",
+                                  "--out", str(tmp_path / "x.csv")])
+    assert res.exit_code == 0, res.output
+    assert "1 rows from 1 frames" in res.output and "2 unpaired images" in res.output

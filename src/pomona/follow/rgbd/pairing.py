@@ -6,9 +6,11 @@ stream they are two topics, so the two halves of a frame arrive separately and i
 either order. :class:`FramePairer` holds the unmatched halves and emits a frame
 once a colour image and a depth image lie within ``tolerance_ns`` of each other
 (the nearest depth to the colour stamp among those waiting); the frame carries
-the colour stamp. A half older than the newest emitted frame can never be paired
-any more and is dropped (counted in ``unpaired``), and so is the oldest half when
-more than ``max_pending`` of one kind wait. The same object serves the offline
+the colour stamp, and frames go forward: a colour image stamped at or before the
+last frame, or a depth image more than the tolerance before it, can never be paired
+any more and is dropped (counted in ``unpaired``) — unless it lies more than a second
+back, which starts the pairing anew (a replay restarted). When more than
+``max_pending`` halves of one kind wait, the one that has waited longest is dropped. The same object serves the offline
 replay (:mod:`pomona.follow.rgbd.replay`) and the ROS node, so both pair alike.
 
 Encodings: colour ``rgb8`` or ``bgr8``; depth ``32FC1`` in metres or ``16UC1``
@@ -50,9 +52,10 @@ class FramePairer:
     tolerance_ns: int = 10_000_000
     max_pending: int = 4
     unpaired: int = 0
-    _colour: list[tuple[int, np.ndarray]] = field(default_factory=list)
-    _depth: list[tuple[int, np.ndarray]] = field(default_factory=list)
+    _colour: list[tuple[int, int, np.ndarray]] = field(default_factory=list)  # (stamp, arrival number, image)
+    _depth: list[tuple[int, int, np.ndarray]] = field(default_factory=list)
     _last_ns: int | None = None
+    _seq: int = 0
 
     def __post_init__(self) -> None:
         if self.tolerance_ns < 0 or self.max_pending < 1:
@@ -79,23 +82,27 @@ class FramePairer:
         return len(self._colour) + len(self._depth)
 
     def _add(self, queue: list, stamp_ns: int, data: np.ndarray) -> list[RgbdFrame]:
-        if self._last_ns is not None and stamp_ns <= self._last_ns - self.tolerance_ns:
-            if stamp_ns < self._last_ns - 10**9:  # more than a second back: a new stream, not a late half
+        last = self._last_ns
+        # frames go forward: a colour image at or before the last frame's, or a depth image too old to pair with
+        # any later colour image, is late; more than a second back it is a new stream (a replay started again)
+        if last is not None and (stamp_ns <= last if queue is self._colour else stamp_ns < last - self.tolerance_ns):
+            if stamp_ns < last - 10**9:
                 self.clear()
             else:
                 self.unpaired += 1
                 return []
-        queue.append((stamp_ns, data))
+        self._seq += 1
+        queue.append((stamp_ns, self._seq, data))
         queue.sort(key=lambda item: item[0])
-        while len(queue) > self.max_pending:
-            queue.pop(0)
+        while len(queue) > self.max_pending:  # the half waiting longest goes (after a restart: the old stream's)
+            queue.pop(min(range(len(queue)), key=lambda k: queue[k][1]))
             self.unpaired += 1
         return self._match()
 
     def _match(self) -> list[RgbdFrame]:
         best = None
-        for i, (tc, _) in enumerate(self._colour):
-            for j, (td, _) in enumerate(self._depth):
+        for i, (tc, _, _) in enumerate(self._colour):
+            for j, (td, _, _) in enumerate(self._depth):
                 gap = abs(tc - td)
                 if gap <= self.tolerance_ns and (best is None or gap < best[0]):
                     best = (gap, i, j)
@@ -104,8 +111,8 @@ class FramePairer:
         if best is None:
             return []
         _, i, j = best
-        tc, rgb = self._colour[i]
-        td, depth = self._depth[j]
+        tc, _, rgb = self._colour[i]
+        _, _, depth = self._depth[j]
         del self._colour[: i + 1], self._depth[: j + 1]  # older halves left behind can never pair now
         try:
             frame = RgbdFrame(tc, rgb, depth)

@@ -113,12 +113,26 @@ def camera_from_recording(rec, topics: RgbdTopics, base_frame: str = "base_link"
 
 
 def iter_rgbd_frames(rec, topics: RgbdTopics, pairer: FramePairer) -> Iterator[RgbdFrame]:
-    """The recording's frames, paired in log-time order by ``pairer``."""
+    """The recording's frames, paired in log-time order by ``pairer``.
+
+    A pair that cannot form a frame (depth not aligned to colour) is dropped with a warning, as the live node
+    drops it, and counted in ``pairer.unpaired``; an image in an unknown encoding is an :class:`InputError`.
+    """
+    import warnings
+
+    warned = False
     for m in rec.converted([topics.colour, topics.depth]):
-        if m.topic == topics.colour:
-            yield from pairer.add_colour(m.msg.stamp_ns, rgb_array(m.msg))
-        else:
-            yield from pairer.add_depth(m.msg.stamp_ns, depth_metres(m.msg))
+        try:
+            if m.topic == topics.colour:
+                yield from pairer.add_colour(m.msg.stamp_ns, rgb_array(m.msg))
+            else:
+                yield from pairer.add_depth(m.msg.stamp_ns, depth_metres(m.msg))
+        except InputError as exc:
+            if "not aligned" not in str(exc):
+                raise InputError(str(exc), path=rec.path, topic=m.topic, index=m.index) from None
+            if not warned:
+                warnings.warn(f"{rec.path}: {exc}; such frames are skipped", stacklevel=2)
+                warned = True
 
 
 def base_poses(rec, odom_topic: str | None, fixed_frame: str | None, stamps_ns: Callable[[], np.ndarray],
@@ -145,6 +159,7 @@ def replay_rgbd_recording(path: str | Path, make_follower: Callable[[CameraModel
     Frames without a pose (outside the odometry's span) are skipped and counted. When reading fails part way,
     the steps already made have reached ``sink``.
     """
+    from pomona.io.convert import header_stamp_ns
     from pomona.io.reader import open_recording
     from pomona.tracking.run import ProgressBar
 
@@ -153,8 +168,14 @@ def replay_rgbd_recording(path: str | Path, make_follower: Callable[[CameraModel
     with open_recording(path) as rec:
         topics = rgbd_topics(rec, color_topic, depth_topic, info_topic)
         camera = camera_from_recording(rec, topics, mount=mount)
-        poses = base_poses(rec, odom_topic, fixed_frame,
-                           lambda: np.array([im.stamp_ns for im in rec.images(topics.colour)], np.int64))
+        poses = base_poses(rec, odom_topic, fixed_frame, lambda: np.array(
+            [header_stamp_ns(m.msg.header) for m in rec.messages([topics.colour])], np.int64))
+        if poses is None and rec.topics_of_type("nav_msgs/msg/Odometry"):
+            import warnings
+
+            warnings.warn(f"{path} has odometry ({', '.join(rec.topics_of_type('nav_msgs/msg/Odometry'))}) but "
+                          "neither --odom-topic nor --fixed-frame is given: the robot is taken as static, which is "
+                          "wrong for a robot that moves", stacklevel=2)
         follower = make_follower(camera)
         pairer = FramePairer(tolerance_ns)
         started = init_box is None
@@ -174,5 +195,5 @@ def replay_rgbd_recording(path: str | Path, make_follower: Callable[[CameraModel
                 n += 1
                 sink(frame, rstep.step)
     return {"frames": n, "topics": topics, "camera": camera, "frame": "static robot" if poses is None else
-            f"fixed frame {poses.fixed_frame}", "no_pose": no_pose, "unpaired": pairer.unpaired, "states": states,
+            f"fixed frame {poses.fixed_frame}", "no_pose": no_pose, "unpaired": pairer.unpaired + pairer.pending, "states": states,
             "transitions": len(follower.supervisor.transitions)}
