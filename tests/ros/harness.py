@@ -139,3 +139,38 @@ def stop_node(proc: subprocess.Popen, timeout: float = 10.0) -> int:
             proc.kill()
             proc.wait()
     return proc.returncode
+
+
+def publish_then_stop(peer: Peer, proc: subprocess.Popen, sends: list[Callable[[], None]],
+                      period_s: float) -> tuple[float, int]:
+    """Call each of ``sends`` ``period_s`` apart (spinning the peer), wait 1 s, then stop the node (also when a send
+    fails); return the time of the last send (perf_counter) and the node's exit code."""
+    t_last = 0.0
+    try:
+        for send in sends:
+            send()
+            t_last = time.perf_counter()
+            peer.spin_until(lambda: False, period_s)
+        peer.spin_until(lambda: False, 1.0)
+    finally:
+        code = stop_node(proc)
+    return t_last, code
+
+
+def check_stale_stop(log_dir: Path, code: int, peer: Peer, t_last: float, what: str) -> str:
+    """The node exited with 0; after its input stopped at ``t_last``, ``cmd_vel`` kept coming from the timer, was
+    zero from within 1 s on (loose: two processes) and stayed zero, the last state was fail-safe, and the node's
+    own clock saw the stale input after 200–260 ms (``-> failsafe: no <what> for N ms``). Returns the node's log."""
+    import re
+
+    log = (log_dir / "node.log").read_text()
+    assert code == 0, log
+    after = [(t - t_last, m.linear.x, m.angular.z) for t, m in peer.got["cmd_vel"] if t > t_last]
+    assert len(after) >= 40, f"the timer publishes cmd_vel at 50 Hz without a {what}"
+    zero_from = next(dt for dt, v, w in after if v == 0.0 and w == 0.0 and all(
+        v2 == 0.0 and w2 == 0.0 for dt2, v2, w2 in after if dt2 >= dt))
+    assert zero_from <= 1.0, f"zero velocity only {zero_from:.3f} s after the last {what}"
+    assert peer.got["follow/state"][-1][1].data == "failsafe", log
+    gaps = [int(g) for g in re.findall(rf"-> failsafe: no {what} for (\d+) ms", log)]
+    assert gaps and 200 < gaps[-1] <= 200 + 3 * 20, f"the node saw the stale input after {gaps} ms"
+    return log

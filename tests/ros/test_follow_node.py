@@ -12,7 +12,8 @@ import pytest
 from typer.testing import CliRunner
 
 from pomona.cli.main import app
-from tests.ros.harness import Peer, connected_peer, recorded_odometry, recorded_scans, start_node, stop_node
+from tests.ros.harness import (Peer, check_stale_stop, connected_peer, publish_then_stop, recorded_odometry, recorded_scans,
+                               start_node, stop_node)
 
 pytestmark = pytest.mark.ros
 
@@ -192,28 +193,13 @@ def test_zero_velocity_from_the_timer_when_the_scans_stop(node_log_dir, follow_b
     proc = start_node(["follow", "--model", "torso"], node_log_dir)
     try:
         peer = connected_peer(node_log_dir, {"cmd_vel": "geometry_msgs/msg/Twist", "follow/state": "std_msgs/msg/String"})
-        scans = recorded_scans(follow_bag, "/scan")[:30]
-        t_last = 0.0
-        for raw, _ in scans:
-            peer.pubs["scan"].publish(raw)
-            t_last = time.perf_counter()
-            peer.spin_until(lambda: False, 0.1)
-        peer.spin_until(lambda: False, 1.0)
-    finally:
-        code = stop_node(proc)
-    log = (node_log_dir / "node.log").read_text()
-    assert code == 0, log
+    except BaseException:
+        stop_node(proc)
+        raise
+    sends = [lambda raw=raw: peer.pubs["scan"].publish(raw) for raw, _ in recorded_scans(follow_bag, "/scan")[:30]]
+    t_last, code = publish_then_stop(peer, proc, sends, 0.1)
+    check_stale_stop(node_log_dir, code, peer, t_last, "scan")
     cmds = peer.got["cmd_vel"]
-    after = [(t - t_last, m.linear.x, m.angular.z) for t, m in cmds if t > t_last]
-    assert len(after) >= 40, "the timer publishes cmd_vel at 50 Hz without scans"
-    zero_from = next(dt for dt, v, w in after if v == 0.0 and w == 0.0 and all(
-        v2 == 0.0 and w2 == 0.0 for dt2, v2, w2 in after if dt2 >= dt))
-    assert zero_from <= 1.0, f"zero velocity only {zero_from:.3f} s after the last scan"  # loose: two processes
-    assert peer.got["follow/state"][-1][1].data == "failsafe"
-    import re
-
-    gaps = [int(g) for g in re.findall(r"-> failsafe: no scan for (\d+) ms", log)]
-    assert gaps and 200 < gaps[-1] <= 200 + 3 * 20, f"the node saw the stale input after {gaps} ms"  # its own clock
     moving = [m for t, m in cmds if t <= t_last and (m.linear.x != 0.0 or m.angular.z != 0.0)]
     assert moving, "the robot was commanded to move while the scans came"
 

@@ -14,7 +14,8 @@ import pytest
 from typer.testing import CliRunner
 
 from pomona.cli.main import app
-from tests.ros.harness import Peer, connected_peer, recorded_odometry, start_node, stop_node
+from tests.ros.harness import (Peer, check_stale_stop, connected_peer, publish_then_stop, recorded_odometry, start_node,
+                               stop_node)
 
 pytestmark = pytest.mark.ros
 
@@ -183,9 +184,10 @@ def test_node_with_tf_equals_the_offline_rgbd_replay_with_fixed_frame(rclpy_cont
 
 def test_zero_velocity_when_the_frames_stop(node_log_dir, rgbd_bag, rclpy_context, monkeypatch):
     """`pomona ros follow-rgbd` in its own process, on the wall clock, with the packaged Fast DDS profile
-    (`pomona ros fastdds-profile`; Fast DDS loads profiles once per process, so this one keeps its own): the recording's frames at about its 15 Hz (restamped as they are sent),
-    then the camera stops mid-stream. cmd_vel keeps coming from the timer; soon after the last frame it is zero,
-    the state fail-safe; the robot was moving before."""
+    (`pomona ros fastdds-profile`; Fast DDS loads profiles once per process, so this one keeps its own): the
+    recording's frames at about its 15 Hz (restamped as they are sent), then the camera stops mid-stream. cmd_vel
+    keeps coming from the timer; soon after the last frame it is zero, the state fail-safe; every image was handled;
+    the robot was moving before."""
     from pomona.io.reader import open_recording
     from pomona.ros.runtime import fastdds_profile
     from pomona.ros.wire import encode
@@ -193,40 +195,32 @@ def test_zero_velocity_when_the_frames_stop(node_log_dir, rgbd_bag, rclpy_contex
     monkeypatch.setenv("FASTRTPS_DEFAULT_PROFILES_FILE", str(fastdds_profile()))  # the child inherits it
 
     images, info, mount = _recorded(rgbd_bag)
+    with open_recording(rgbd_bag) as rec:
+        msgs = [(m.topic, m.msg) for m in rec.messages([COLOUR, DEPTH])]
     proc = start_node(["follow-rgbd", "--ros-args", "-p", f"camera_mount:={mount}", *RELIABLE], node_log_dir)
     try:
         peer = connected_peer(node_log_dir, {"cmd_vel": "geometry_msgs/msg/Twist", "follow/state": "std_msgs/msg/String"},
                               {COLOUR.lstrip("/"): IMAGE, DEPTH.lstrip("/"): IMAGE,
                                INFO.lstrip("/"): "sensor_msgs/msg/CameraInfo"}, timeout=60.0, input_qos="reliable")
-        with open_recording(rgbd_bag) as rec:
-            msgs = [(m.topic, m.msg) for m in rec.messages([COLOUR, DEPTH])]
         peer.pubs[INFO.lstrip("/")].publish(info)
-        t_last = 0.0
-        for k in range(0, len(msgs), 2):
-            now = time.time_ns()
-            for topic, msg in msgs[k:k + 2]:
-                msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(now, 10**9)
-                peer.pubs[topic.lstrip("/")].publish(encode(msg, IMAGE))
-            t_last = time.perf_counter()
-            peer.spin_until(lambda: False, 0.06)
-        peer.spin_until(lambda: False, 1.0)
-    finally:
-        code = stop_node(proc)
-    log = (node_log_dir / "node.log").read_text()
-    assert code == 0, log
+    except BaseException:
+        stop_node(proc)
+        raise
+
+    def send(pair) -> None:  # one frame, restamped now
+        now = time.time_ns()
+        for topic, msg in pair:
+            msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(now, 10**9)
+            peer.pubs[topic.lstrip("/")].publish(encode(msg, IMAGE))
+
+    sends = [lambda k=k: send(msgs[k:k + 2]) for k in range(0, len(msgs), 2)]
+    t_last, code = publish_then_stop(peer, proc, sends, 0.06)
+    log = check_stale_stop(node_log_dir, code, peer, t_last, "frame")
     cmds = peer.got["cmd_vel"]
-    after = [(t - t_last, m.linear.x, m.angular.z) for t, m in cmds if t > t_last]
-    assert len(after) >= 40, "the timer publishes cmd_vel at 50 Hz without frames"
     n = len(msgs) // 2  # every image arrived and was handled, none dropped
     assert re.search(rf"camera/color/image_raw [\d.]+ / [\d.]+ ms over {n};", log), log[-600:]
     assert re.search(rf"camera/depth/image_raw [\d.]+ / [\d.]+ ms over {n};", log), log[-600:]
     assert " 0 dropped" in log
-    zero_from = next(dt for dt, v, w in after if v == 0.0 and w == 0.0 and all(
-        v2 == 0.0 and w2 == 0.0 for dt2, v2, w2 in after if dt2 >= dt))
-    assert zero_from <= 1.0, f"zero velocity only {zero_from:.3f} s after the last frame"  # loose: two processes
-    assert peer.got["follow/state"][-1][1].data == "failsafe", log
-    gaps = [int(g) for g in re.findall(r"-> failsafe: no frame for (\d+) ms", log)]
-    assert gaps and 200 < gaps[-1] <= 200 + 3 * 20, f"the node saw the stale input after {gaps} ms"  # its own clock
     assert any(m.linear.x != 0.0 for t, m in cmds if t <= t_last), "the robot was commanded to move " + log[-2000:]
     assert np.isfinite([(m.linear.x, m.angular.z) for _, m in cmds]).all()
 

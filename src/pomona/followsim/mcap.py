@@ -24,6 +24,8 @@ its arrival (stamp + latency), ``base_link`` → ``NAME_optical_frame`` on
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -131,3 +133,22 @@ class FollowBag:
     def abort(self) -> None:
         """Remove the partial bag."""
         self.bag.abort()
+
+
+@contextmanager
+def kept_bag(sim, out: str | Path | None, overwrite: bool = False, camera=None) -> Iterator[FollowBag | None]:
+    """A run's :class:`FollowBag` (None without ``out``): closed at the end and after Ctrl-C (a valid, shorter bag
+    of what was simulated), removed when the run fails."""
+    bag = FollowBag(sim, out, overwrite, camera=camera) if out is not None else None
+    try:
+        yield bag
+    except KeyboardInterrupt:
+        if bag is not None:
+            bag.close()
+        raise
+    except BaseException:
+        if bag is not None:
+            bag.abort()
+        raise
+    if bag is not None:
+        bag.close()

@@ -38,8 +38,8 @@ from pomona.follow.rgbd.config import RgbdFollowConfig
 from pomona.follow.rgbd.follower import RgbdFollower
 from pomona.follow.rgbd.frame import RgbdFrame
 from pomona.followsim.clearance import trunk_table
-from pomona.followsim.mcap import FollowBag
-from pomona.followsim.runner import HAZARD_TOLERANCE, FollowRun, FrameLog, TickLog, _log_tick, _zone_hit
+from pomona.followsim.mcap import kept_bag
+from pomona.followsim.runner import HAZARD_TOLERANCE, FollowRun, FrameLog, TickLog, _zone_hit, run_ticks
 from pomona.sim.camera import CameraConfig, CameraRenderer, intrinsics
 from pomona.sim.camera_truth import CameraTruth
 from pomona.sim.recorder import Simulation
@@ -97,54 +97,36 @@ def run_follow_rgbd(scn: Scenario, seed: int, *, duration: float | None = None, 
     n_tick, last_delivery, started = 0, -np.inf, init == "detect"
     renderer = CameraRenderer(sim.world, cam, seed=sim.seed)
     truth = CameraTruth(sim.world, cam)
-    bag = None
     try:
-        bag = FollowBag(sim, out, overwrite, camera=cam) if out is not None else None
-        for i, t0 in enumerate(times):
-            t_arrive = float(t0) + frame_latency
-            while n_tick * tick_dt < t_arrive - 1e-9:
-                t_tick = n_tick * tick_dt
-                cmd = follower.tick(ns0 + int(round(t_tick * 1e9)))
-                sim.traj.command = (cmd.v, cmd.w)
-                sim.traj.advance_to(t_tick + tick_dt)
-                _log_tick(sim, ticks, t_tick, cmd, last_delivery, target_walker, trunks)
+        with kept_bag(sim, out, overwrite, camera=cam) as bag:
+            for i, t0 in enumerate(times):
+                t_arrive = float(t0) + frame_latency
+                n_tick = run_ticks(sim, follower, ticks, bag, n_tick, tick_dt, t_arrive, ns0, last_delivery,
+                                   target_walker, trunks)
+                sim.pose_world(float(t0))
+                rgb, depth = renderer.render()
+                people = truth.people()
+                frame = RgbdFrame(ns0 + int(round(float(t0) * 1e9)), rgb, depth)
+                seen = frame if frame_filter is None else frame_filter(i, float(t0), frame)
+                tgt = next((p for p in people if p.id == target_walker), None)
+                if not started and seen is not None and tgt is not None and tgt.visible_box is not None \
+                        and tgt.visible_fraction >= max(min_visible_fraction, 0.8):  # annotate a clear first view
+                    follower.start(seen, tgt.visible_box)
+                    started = True
+                step = None
+                if seen is not None:
+                    c0 = time.process_time()
+                    rstep = follower.on_frame(seen, _odom_base_pose(sim, float(t0)), ns0 + int(round(t_arrive * 1e9)))
+                    decision.append(time.process_time() - c0)
+                    step = rstep.step
+                    steps.append(step)
+                    last_delivery = t_arrive
+                    sim.traj.command = (step.command.v, step.command.w)
+                _log_frame(sim, frames, people, step, float(t0), target_walker, cfg, min_visible_fraction)
                 if bag is not None:
-                    bag.tick(t_tick, cmd)
-                n_tick += 1
-            sim.pose_world(float(t0))
-            rgb, depth = renderer.render()
-            people = truth.people()
-            frame = RgbdFrame(ns0 + int(round(float(t0) * 1e9)), rgb, depth)
-            seen = frame if frame_filter is None else frame_filter(i, float(t0), frame)
-            tgt = next((p for p in people if p.id == target_walker), None)
-            if not started and seen is not None and tgt is not None and tgt.visible_box is not None \
-                    and tgt.visible_fraction >= max(min_visible_fraction, 0.8):  # annotate a clear first view
-                follower.start(seen, tgt.visible_box)
-                started = True
-            step = None
-            if seen is not None:
-                c0 = time.process_time()
-                rstep = follower.on_frame(seen, _odom_base_pose(sim, float(t0)), ns0 + int(round(t_arrive * 1e9)))
-                decision.append(time.process_time() - c0)
-                step = rstep.step
-                steps.append(step)
-                last_delivery = t_arrive
-                sim.traj.command = (step.command.v, step.command.w)
-            _log_frame(sim, frames, people, step, float(t0), target_walker, cfg, min_visible_fraction)
-            if bag is not None:
-                bag.camera_frame(frame.stamp_ns, rgb, depth, step, t_arrive=t_arrive)
-            if progress is not None:
-                progress(i + 1, len(times))
-        if bag is not None:
-            bag.close()
-    except KeyboardInterrupt:
-        if bag is not None:  # keep what was simulated: a valid, shorter bag
-            bag.close()
-        raise
-    except BaseException:
-        if bag is not None:
-            bag.abort()
-        raise
+                    bag.camera_frame(frame.stamp_ns, rgb, depth, step, t_arrive=t_arrive)
+                if progress is not None:
+                    progress(i + 1, len(times))
     finally:
         renderer.close()
         truth.close()

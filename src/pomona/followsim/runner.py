@@ -32,7 +32,7 @@ from pomona.errors import ConfigError
 from pomona.follow import Follower, FollowConfig, FollowStep
 from pomona.followsim.clearance import Clearance, clearances, trunk_table
 from pomona.geometry import rect_distance, se2_compose
-from pomona.followsim.mcap import FollowBag
+from pomona.followsim.mcap import kept_bag
 from pomona.sim import labels
 from pomona.sim.recorder import Simulation
 from pomona.sim.scenario import Scenario
@@ -151,49 +151,33 @@ def run_follow(scn: Scenario, seed: int, *, duration: float | None = None, model
     ns0 = int(scn.start_time_s) * 1_000_000_000
     tick_dt = 1.0 / tick_hz
     n_tick, last_delivery = 0, -np.inf
-    bag = FollowBag(sim, out, overwrite) if out is not None else None
     try:
-        for i, t0 in enumerate(sim.scan_times):
-            t_arrive = float(t0) + sim.lidar.scan_duration
-            while n_tick * tick_dt < t_arrive - 1e-9:  # the timer between scans (a tick at a scan's arrival comes after it)
-                t_tick = n_tick * tick_dt
-                cmd = follower.tick(ns0 + int(round(t_tick * 1e9)))
-                sim.traj.command = (cmd.v, cmd.w)
-                sim.traj.advance_to(t_tick + tick_dt)
-                _log_tick(sim, ticks, t_tick, cmd, last_delivery, target_walker, trunks)
+        with kept_bag(sim, out, overwrite) as bag:
+            for i, t0 in enumerate(sim.scan_times):
+                t_arrive = float(t0) + sim.lidar.scan_duration
+                # the timer between scans (a tick at a scan's arrival comes after it)
+                n_tick = run_ticks(sim, follower, ticks, bag, n_tick, tick_dt, t_arrive, ns0, last_delivery,
+                                   target_walker, trunks)
+                if before_scan is not None:
+                    before_scan(float(t0))
+                raw = sim.cast_scan(float(t0))
+                scan = sim.laser_scan(raw, float(t0))
+                pose = _odom_laser_pose(sim, float(t0))
+                seen, seen_pose = (scan, pose) if scan_filter is None else scan_filter(i, float(t0), scan, pose)
+                people = sim.people_truth(float(t0), raw)
+                step = None
+                if seen is not None:
+                    c0 = time.process_time()
+                    step = follower.on_scan(seen, seen_pose, ns0 + int(round(t_arrive * 1e9)))
+                    decision.append(time.process_time() - c0)
+                    steps.append(step)
+                    last_delivery = t_arrive
+                    sim.traj.command = (step.command.v, step.command.w)
+                _log_frame(sim, frames, raw, people, step, float(t0), target_walker, cfg, min_visible_beams)
                 if bag is not None:
-                    bag.tick(t_tick, cmd)
-                n_tick += 1
-            if before_scan is not None:
-                before_scan(float(t0))
-            raw = sim.cast_scan(float(t0))
-            scan = sim.laser_scan(raw, float(t0))
-            pose = _odom_laser_pose(sim, float(t0))
-            seen, seen_pose = (scan, pose) if scan_filter is None else scan_filter(i, float(t0), scan, pose)
-            people = sim.people_truth(float(t0), raw)
-            step = None
-            if seen is not None:
-                c0 = time.process_time()
-                step = follower.on_scan(seen, seen_pose, ns0 + int(round(t_arrive * 1e9)))
-                decision.append(time.process_time() - c0)
-                steps.append(step)
-                last_delivery = t_arrive
-                sim.traj.command = (step.command.v, step.command.w)
-            _log_frame(sim, frames, raw, people, step, float(t0), target_walker, cfg, min_visible_beams)
-            if bag is not None:
-                bag.scan(scan, raw, people, step, t0=float(t0), t_arrive=t_arrive)
-            if progress is not None:
-                progress(i + 1, len(sim.scan_times))
-        if bag is not None:
-            bag.close()
-    except KeyboardInterrupt:
-        if bag is not None:  # keep what was simulated: a valid, shorter bag
-            bag.close()
-        raise
-    except BaseException:
-        if bag is not None:
-            bag.abort()
-        raise
+                    bag.scan(scan, raw, people, step, t0=float(t0), t_arrive=t_arrive)
+                if progress is not None:
+                    progress(i + 1, len(sim.scan_times))
     finally:
         sim.lidar.close()
         if close_extra is not None:
@@ -207,6 +191,22 @@ def _odom_laser_pose(sim: Simulation, t: float) -> np.ndarray:
     tr = sim.traj
     k = int(np.clip(np.searchsorted(tr.t, t), 0, tr.n - 1))
     return se2_compose(tr.odom_xyyaw[k], np.array([sim.mount_t[0], sim.mount_t[1], 0.0]))
+
+
+def run_ticks(sim, follower, ticks: TickLog, bag, n_tick: int, tick_dt: float, until_s: float, ns0: int,
+              last_delivery: float, target_walker: int, trunks) -> int:
+    """The control timer up to ``until_s``: each tick's command drives the simulated base and is logged (and
+    written to ``bag``); returns the next tick's number. Shared by the lidar and the camera runners."""
+    while n_tick * tick_dt < until_s - 1e-9:
+        t_tick = n_tick * tick_dt
+        cmd = follower.tick(ns0 + int(round(t_tick * 1e9)))
+        sim.traj.command = (cmd.v, cmd.w)
+        sim.traj.advance_to(t_tick + tick_dt)
+        _log_tick(sim, ticks, t_tick, cmd, last_delivery, target_walker, trunks)
+        if bag is not None:
+            bag.tick(t_tick, cmd)
+        n_tick += 1
+    return n_tick
 
 
 def _log_tick(sim, ticks: TickLog, t: float, cmd, last_delivery: float, target_walker: int, trunks) -> None:
