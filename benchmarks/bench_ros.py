@@ -43,7 +43,7 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
-from tests.ros.harness import Peer, connected_peer, recorded_scans, start_node, stop_node  # noqa: E402
+from tests.ros.harness import Peer, connected_peer, recorded_scans, restamped_scan, start_node, stop_node  # noqa: E402
 
 LEG = ROOT.parent / "shared" / "data" / "real" / "leg_tracker"
 RATES = (10, 20, 40, 80, 160, 320, 640)
@@ -199,7 +199,8 @@ def node_run(kind: str, model: str, scans, log_dir: Path, executor: str = "event
     proc, peer, answer = _node_peer(kind, model, log_dir, executor)
     try:
         lat = []
-        for raw, _ in scans:
+        for _, scan in scans:
+            raw = restamped_scan(scan)  # stamped now: the follow node refuses scans 0.2 s old at their arrival
             n = len(peer.got[answer])
             t = time.perf_counter()
             peer.pubs["scan"].publish(raw)
@@ -217,10 +218,10 @@ def node_run(kind: str, model: str, scans, log_dir: Path, executor: str = "event
             peer.spin_until(lambda: False, 0.5)
             n0 = len(peer.got[answer])
             t0 = time.perf_counter()
-            for k, (raw, _) in enumerate(scans[:300]):
+            for k, (_, scan) in enumerate(scans[:300]):
                 while time.perf_counter() < t0 + k / hz:
                     peer.executor.spin_once(timeout_sec=0)
-                peer.pubs["scan"].publish(raw)
+                peer.pubs["scan"].publish(restamped_scan(scan))
             peer.spin_until(lambda: len(peer.got[answer]) - n0 >= min(300, len(scans)), 3.0)
             rates[hz] = (len(peer.got[answer]) - n0) / min(300, len(scans))
     finally:

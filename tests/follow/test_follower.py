@@ -128,6 +128,26 @@ def test_backwards_stamp_fails_safe_and_resets_tracking(follower, monkeypatch):
     assert [(t.old, t.new) for t in s.transitions] == [(State.FOLLOW, State.FAILSAFE)]
 
 
+def test_a_scan_too_old_at_its_arrival_is_not_acted_on(follower, monkeypatch):
+    """Following; then a scan received 0.3 s after its stamp (a stalled driver, a backlog): fail-safe, zero, the
+    tracker and the lock untouched; fresh scans afterwards recover after supervisor.recover_scans. A scan stamped
+    after its arrival (the lidar's clock ahead of the robot's) is refused the same way."""
+    with_person(follower, monkeypatch, 2.5)
+    assert run(follower, 10)[-1].state is State.FOLLOW
+    target = follower.lock.target_id
+    s = follower.on_scan(empty(1_000 * MS), POSE, 1_300 * MS)
+    assert s.state is State.FAILSAFE and s.command.is_zero and follower.command.is_zero
+    assert s.reason == "scan is 0.30 s old at its arrival" and s.events == [s.reason]
+    assert follower.people.tracker.stats.resets == 0 and follower.lock.status == "locked"
+    assert follower.lock.target_id == target
+    steps = run(follower, 4, t0_ms=1_400)
+    assert [x.state for x in steps] == [State.FAILSAFE, State.FAILSAFE, State.FOLLOW, State.FOLLOW]
+    s = follower.on_scan(empty(2_100 * MS), POSE, 1_850 * MS)
+    assert s.state is State.FAILSAFE and "stamped 0.25 s after its arrival" in s.reason
+    ok = follower.on_scan(empty(2_200 * MS), POSE, 2_200 * MS + 199 * MS)  # just inside the limit
+    assert "old at its arrival" not in ok.reason
+
+
 def test_backwards_stamp_in_an_empty_world(follower):
     """Empty world, a stamp going back 0.1 s: fail-safe and exactly one tracker reset."""
     run(follower, 3)

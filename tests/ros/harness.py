@@ -109,6 +109,17 @@ def recorded_scans(path: str | Path, topic: str | None = None) -> list[tuple[byt
         return [(encode(to_ros.laserscan_msg(s), "sensor_msgs/msg/LaserScan"), s) for s in rec.scans(topic)]
 
 
+def restamped_scan(scan: Any) -> bytes:
+    """The CDR bytes of ``scan`` (a pomona LaserScan) stamped now, on the wall clock: what a driver publishes
+    (the follow node refuses scans older than 0.2 s at their arrival)."""
+    import dataclasses
+
+    from pomona.io import to_ros
+    from pomona.ros.wire import encode
+
+    return encode(to_ros.laserscan_msg(dataclasses.replace(scan, stamp_ns=time.time_ns())), "sensor_msgs/msg/LaserScan")
+
+
 def recorded_odometry(path: str | Path, topic: str = "/odom") -> list[tuple[bytes, Any]]:
     """``(CDR bytes, pomona Odometry)`` per message of an Odometry topic."""
     from pomona.io import to_ros

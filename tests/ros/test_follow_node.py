@@ -13,7 +13,7 @@ from typer.testing import CliRunner
 
 from pomona.cli.main import app
 from tests.ros.harness import (Peer, check_stale_stop, connected_peer, publish_then_stop, recorded_odometry, recorded_scans,
-                               start_node, stop_node)
+                               restamped_scan, start_node, stop_node)
 
 pytestmark = pytest.mark.ros
 
@@ -196,7 +196,8 @@ def test_zero_velocity_from_the_timer_when_the_scans_stop(node_log_dir, follow_b
     except BaseException:
         stop_node(proc)
         raise
-    sends = [lambda raw=raw: peer.pubs["scan"].publish(raw) for raw, _ in recorded_scans(follow_bag, "/scan")[:30]]
+    sends = [lambda scan=scan: peer.pubs["scan"].publish(restamped_scan(scan))
+             for _, scan in recorded_scans(follow_bag, "/scan")[:30]]
     t_last, code = publish_then_stop(peer, proc, sends, 0.1)
     check_stale_stop(node_log_dir, code, peer, t_last, "scan")
     cmds = peer.got["cmd_vel"]
@@ -214,8 +215,8 @@ def test_a_last_zero_velocity_when_the_node_is_stopped_while_moving(node_log_dir
     try:
         peer = connected_peer(node_log_dir, {"cmd_vel": "geometry_msgs/msg/Twist"})
         assert peer.spin_until(lambda: len(peer.got["cmd_vel"]) > 0, 10.0)  # the timer's commands come through
-        for raw, _ in recorded_scans(follow_bag, "/scan"):  # until the robot is commanded to move
-            peer.pubs["scan"].publish(raw)
+        for _, scan in recorded_scans(follow_bag, "/scan"):  # until the robot is commanded to move
+            peer.pubs["scan"].publish(restamped_scan(scan))
             peer.spin_until(lambda: False, 0.1)
             last = peer.got["cmd_vel"][-1][1]
             if last.linear.x != 0.0 or last.angular.z != 0.0:

@@ -99,6 +99,9 @@ class SupervisorConfig(ConfigModel):
     stale_after_s: float = Field(0.2, gt=0, description="no scan for this long → fail-safe stop")
     max_invalid_fraction: float = Field(0.5, gt=0, le=1, description="more invalid (NaN, inf, 0) beams than this in the corridor sector → fail-safe")
     max_clock_step_s: float = Field(1.0, gt=0, description="scan stamps jumping by more than this (or backwards) → fail-safe and tracker reset")
+    max_scan_age_s: float = Field(0.2, gt=0, description="a scan received this long after its stamp (a stalled driver, a "
+                                  "backlog), or stamped this far after its arrival, is not acted on: fail-safe (the "
+                                  "stale-input rule's 200 ms: nothing older is acted on)")
     recover_scans: int = Field(3, ge=1, description="good scans in a row needed to leave the fail-safe state")
 
     @model_validator(mode="after")

@@ -118,12 +118,37 @@ class Follower:
         self.path.clear()
         return self.lock.tracker_reset(stamp_ns)
 
+    def _age_problem(self, stamp_ns: int, received_ns: int) -> str:
+        """Why a scan is too old (or from the future) to act on at its arrival, or ''."""
+        age = (int(received_ns) - int(stamp_ns)) * 1e-9
+        if abs(age) <= self.config.supervisor.max_scan_age_s:
+            return ""
+        return (f"scan is {age:.2f} s old at its arrival" if age > 0 else
+                f"scan is stamped {-age:.2f} s after its arrival (lidar and robot clocks disagree)")
+
+    def _refuse(self, scan: LaserScan, why: str, received_ns: int) -> FollowStep:
+        """A scan not acted on (too old): fail-safe and zero; the tracker and the lock are untouched."""
+        n_tr = len(self.supervisor.transitions)
+        state = self.supervisor.decide(Situation(scan.stamp_ns, why, "", self.lock.status, None), received_ns)
+        self.command = STOPPED
+        self.timing = (0.0, 0.0)
+        return FollowStep(scan.stamp_ns, state, self.supervisor.reason, STOPPED, None, None, None,
+                          detect_obstacles(scan, self.config, None, scan.points()), self.lock.status,
+                          self.supervisor.transitions[n_tr:], [why])
+
     def on_scan(self, scan: LaserScan, laser_pose: np.ndarray | None, received_ns: int) -> FollowStep:
-        """Process one scan: the new state and command (also returned by :meth:`tick` until the next scan)."""
+        """Process one scan: the new state and command (also returned by :meth:`tick` until the next scan).
+
+        A stamp going back or jumping forward resets the tracking (fail-safe). Otherwise a scan received more than
+        ``supervisor.max_scan_age_s`` after its stamp (or before it) is not acted on: fail-safe, zero velocity, the
+        tracker and the lock untouched.
+        """
         cfg = self.config
         n_tr = len(self.supervisor.transitions)
         pose = np.zeros(3) if laser_pose is None else np.asarray(laser_pose, float)
         problem = self._clock_problem(scan.stamp_ns)
+        if not problem and (stale := self._age_problem(scan.stamp_ns, received_ns)):
+            return self._refuse(scan, stale, received_ns)
         events: list[str] = []
         if problem:
             events += self._reset_tracking(scan.stamp_ns)
