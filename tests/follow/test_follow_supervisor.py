@@ -166,3 +166,14 @@ def test_repeated_stale_ticks_log_one_transition():
     for t in (300, 400, 500):
         sup.tick(t * MS)
     assert [(t.old, t.new) for t in sup.transitions] == [(State.IDLE, State.FOLLOW), (State.FOLLOW, State.FAILSAFE)]
+
+
+def test_the_timer_clock_going_back_is_stale_input():
+    """The node's clock goes back (a bag replayed again with /clock): the last scan's age is unknown → fail-safe at
+    once, not only once the old stamp is passed; a jitter within the stale limit is not."""
+    sup = Supervisor()
+    sup.decide(Situation(0, "", "", "locked", 2.5), 10_000 * MS)
+    assert sup.state is State.FOLLOW
+    assert sup.tick(9_900 * MS) is State.FOLLOW  # 0.1 s back: jitter
+    assert sup.tick(4_000 * MS) is State.FAILSAFE
+    assert sup.transitions[-1].reason == "the clock went back 6.00 s since the last scan"

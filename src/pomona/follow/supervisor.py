@@ -69,6 +69,9 @@ class Supervisor:
         if gap > self.cfg.stale_after_s:
             self._failed, self._good = True, 0
             self._go(now_ns, State.FAILSAFE, f"no {self.input_name} for {gap * 1e3:.0f} ms")
+        elif gap < -self.cfg.stale_after_s:  # the timer's clock went back (a replay's /clock restarted): the last
+            self._failed, self._good = True, 0  # input's age is unknown, so it is stale
+            self._go(now_ns, State.FAILSAFE, f"the clock went back {-gap:.2f} s since the last {self.input_name}")
         return self.state
 
     def decide(self, s: Situation, received_ns: int) -> State:
