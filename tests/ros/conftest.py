@@ -3,11 +3,13 @@
 ``make test`` runs pytest through ``scripts/isolated`` (``unshare -n``). Every test here
 is skipped — with the reason, never silently — when the ROS 2 wheels are not
 installed (the Makefile records why their install failed in ``.venv/.ros-unavailable``).
-Logs go to a temporary ``ROS_LOG_DIR``; each session uses its own ``ROS_DOMAIN_ID``.
+Logs go to a temporary ``ROS_LOG_DIR``; each session, and each test using ``rclpy_context``, uses its own
+``ROS_DOMAIN_ID``.
 """
 
 from __future__ import annotations
 
+import itertools
 import os
 import random
 from pathlib import Path
@@ -61,15 +63,27 @@ def ros_environment(tmp_path_factory):
             os.environ[k] = v
 
 
+_TEST_DOMAINS = itertools.count(1)
+
+
 @pytest.fixture
-def rclpy_context():
-    """rclpy initialised for one test, shut down after it."""
+def rclpy_context(monkeypatch):
+    """rclpy initialised for one test in a DDS domain of its own (child nodes inherit it), shut down after it.
+
+    Its own domain: a participant an earlier test left behind (rclpy destroys it only once nothing refers to it)
+    would otherwise still serve its latched ``/tf_static`` to this test's nodes — a mount from another robot.
+    """
+    import gc
+
     import rclpy
 
+    session = int(os.environ["ROS_DOMAIN_ID"])
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(1 + (session + next(_TEST_DOMAINS)) % 200))
     rclpy.init()
     yield rclpy
     if rclpy.ok():
         rclpy.shutdown()
+    gc.collect()  # the test's nodes and their participant go now, not at some later collection
 
 
 @pytest.fixture(scope="session")

@@ -202,16 +202,18 @@ def test_zero_velocity_when_the_frames_stop(node_log_dir, rgbd_bag, rclpy_contex
         peer = connected_peer(node_log_dir, {"cmd_vel": "geometry_msgs/msg/Twist", "follow/state": "std_msgs/msg/String"},
                               {COLOUR.lstrip("/"): IMAGE, DEPTH.lstrip("/"): IMAGE,
                                INFO.lstrip("/"): "sensor_msgs/msg/CameraInfo"}, timeout=60.0, input_qos="reliable")
-        peer.pubs[INFO.lstrip("/")].publish(info)
+        peer.pubs[INFO.lstrip("/")].publish(info)  # the driver's camera info is flowing before the first frame
+        peer.spin_until(lambda: False, 0.5)
     except BaseException:
         stop_node(proc)
         raise
 
-    def send(pair) -> None:  # one frame, restamped now
+    def send(pair) -> None:  # one frame, restamped now, with its camera info as a driver sends it
         now = time.time_ns()
         for topic, msg in pair:
             msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(now, 10**9)
             peer.pubs[topic.lstrip("/")].publish(encode(msg, IMAGE))
+        peer.pubs[INFO.lstrip("/")].publish(info)
 
     sends = [lambda k=k: send(msgs[k:k + 2]) for k in range(0, len(msgs), 2)]
     t_last, code = publish_then_stop(peer, proc, sends, 0.06)
