@@ -12,7 +12,8 @@ import subprocess
 import sys
 import time
 from collections import defaultdict
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -128,6 +129,21 @@ def recorded_odometry(path: str | Path, topic: str = "/odom") -> list[tuple[byte
 
     with open_recording(path) as rec:
         return [(encode(to_ros.odometry_msg(o), "nav_msgs/msg/Odometry"), o) for o in rec.odometry(topic)]
+
+
+@contextmanager
+def no_gc_pauses() -> Iterator[None]:
+    """Publishing at a recording's pace without the test process's garbage collector pausing it: after a long
+    suite the heap is large, a full collection stalls the loop, and the catching-up burst overflows a best-effort
+    subscriber's depth-5 queue (a lost message that is the test's doing, not the node's)."""
+    import gc
+
+    gc.collect()
+    gc.disable()
+    try:
+        yield
+    finally:
+        gc.enable()
 
 
 def start_node(args: list[str], log_dir: Path) -> subprocess.Popen:

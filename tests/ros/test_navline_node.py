@@ -8,7 +8,7 @@ import time
 import numpy as np
 import pytest
 
-from tests.ros.harness import Peer, start_node, stop_node
+from tests.ros.harness import Peer, no_gc_pauses, start_node, stop_node
 
 pytestmark = pytest.mark.ros
 INPUTS = ("/scan", "/servo", "/wheels", "/imu")
@@ -196,12 +196,13 @@ def test_child_process_node_on_a_stream_that_stops_mid_sweep(rolling_bag, node_l
         assert (vals[0].double_value, vals[1].string_value, vals[2].double_value) == (25.0, "/servo", 0.5)
         start = msgs[0][4]
         head = [m for m in msgs if m[4] - start < 3.4e9]  # the first sweep ends at 3 s, its turn is seen at 3.2 s
-        t0 = time.perf_counter()
-        for topic, _, raw, _, stamp in head:  # at the recording's pace, as a robot's drivers publish
-            ahead = (stamp - start) * 1e-9 - (time.perf_counter() - t0)
-            if ahead > 0:
-                time.sleep(ahead)
-            peer.pubs[topic].publish(raw)
+        with no_gc_pauses():
+            t0 = time.perf_counter()
+            for topic, _, raw, _, stamp in head:  # at the recording's pace, as a robot's drivers publish
+                ahead = (stamp - start) * 1e-9 - (time.perf_counter() - t0)
+                if ahead > 0:
+                    time.sleep(ahead)
+                peer.pubs[topic].publish(raw)
         assert peer.spin_until(lambda: len(peer.got["rows/navline_kb"]) >= 1, 10.0), \
             (node_log_dir / "node.log").read_text()
         peer.spin_until(lambda: False, 1.5)  # idle (0.5 s): the last 1 s stretch (10°) is no frame

@@ -9,7 +9,7 @@ import time
 import numpy as np
 import pytest
 
-from tests.ros.harness import Peer, start_node, stop_node
+from tests.ros.harness import Peer, no_gc_pauses, start_node, stop_node
 
 pytestmark = pytest.mark.ros
 TYPES = {"/scan": "sensor_msgs/msg/LaserScan", "/ins": "nav_msgs/msg/Odometry"}
@@ -215,12 +215,13 @@ def test_child_process_node_on_a_stream_that_stops_mid_row(trellis_bag, node_log
         start = msgs[0][3]
         cut = start + int(6e9)
         head = [m for m in msgs if m[3] < cut]
-        t0 = time.perf_counter()
-        for topic, raw, _, stamp in head:
-            ahead = (stamp - start) * 1e-9 - (time.perf_counter() - t0)  # at the recording's pace
-            if ahead > 0:
-                time.sleep(ahead)
-            peer.pubs[topic].publish(raw)
+        with no_gc_pauses():
+            t0 = time.perf_counter()
+            for topic, raw, _, stamp in head:
+                ahead = (stamp - start) * 1e-9 - (time.perf_counter() - t0)  # at the recording's pace
+                if ahead > 0:
+                    time.sleep(ahead)
+                peer.pubs[topic].publish(raw)
         assert peer.spin_until(lambda: len(peer.got["trunks/poses"]) >= 1, 20.0), (node_log_dir / "node.log").read_text()
         assert proc.poll() is None
         n_scan, n_ins = sum(m[0] == "/scan" for m in head), sum(m[0] == "/ins" for m in head)
