@@ -92,7 +92,7 @@ def sim(
     report["transitions_log"] = [str(t) for t in run.transitions]
     _write_json(json_path, report)
     ctr = report["correct_tracking_rate"]
-    typer.echo(f"{scn.name} seed {seed}: {report['frames']} scans; CT {report['ct']:.3f} CL {report['cl']:.3f} "
+    typer.echo(f"{scn.name} seed {seed}: {report['frames']} {'frames' if sensor == 'rgbd' else 'scans'}; CT {report['ct']:.3f} CL {report['cl']:.3f} "
                f"WT {report['wt']:.3f} WL {report['wl']:.3f}; correct tracking "
                f"{'n/a' if ctr is None else f'{ctr:.3f}'}; collisions {report['collisions']}; "
                f"emergency stops {report['emergency_stops']} ({report['emergency_stops_justified']} justified); "
