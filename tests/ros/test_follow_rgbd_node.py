@@ -259,3 +259,37 @@ def test_the_packaged_fastdds_profile_is_valid_xml_naming_a_large_shared_memory_
     assert seg is not None and int(seg.text) >= 8 * 2**20  # several 2.1 MB frames
     res = CliRunner().invoke(app, ["ros", "fastdds-profile"])
     assert res.exit_code == 0 and res.output.strip() == str(fastdds_profile())
+
+
+@pytest.mark.tf2
+def test_odometry_of_another_child_frame_gets_the_offline_mount(rclpy_context):
+    """Odometry of `base_footprint` while the follower works in `base_link`: the live pose gate composes the
+    `base_footprint → base_link` transform from /tf_static, as `odometry_poses` does offline."""
+    import rclpy
+
+    from pomona.geometry import quat_from_euler
+    from pomona.io import to_ros
+    from pomona.ros.follow_rgbd import RgbdFollowNode
+    from pomona.ros.wire import encode
+    from pomona.types import Odometry, Pose3D, Transform
+
+    rclpy.shutdown()
+    rclpy.init(args=["x", "--ros-args", "-p", "odom_topic:=odom", "-p", "camera_mount:=[0.6, 0.0, 1.0, 0.0, 3.0, 0.0]",
+                     *RELIABLE])
+    peer = Peer()
+    node = RgbdFollowNode()
+    peer.executor.add_node(node.ros.node)
+    peer.publisher("odom", "nav_msgs/msg/Odometry", "reliable")
+    peer.publisher("/tf_static", "tf2_msgs/msg/TFMessage", "latched")
+    assert peer.wait_matched("odom") and peer.wait_matched("/tf_static")
+    tf = Transform(0, "base_footprint", "base_link", Pose3D([0.2, -0.1, 0.3], quat_from_euler(0.0, 0.0, 0.25)),
+                   static=True)
+    peer.pubs["/tf_static"].publish(encode(to_ros.tf_message([tf]), "tf2_msgs/msg/TFMessage"))
+    assert peer.spin_until(lambda: node.input.tf is not None and node.input.tf.version > 0, 5.0)
+    od = Odometry(10**9, "odom", "base_footprint", Pose3D([1.0, 2.0, 0.0], quat_from_euler(0.0, 0.0, 0.5)),
+                  [0.0, 0.0, 0.0], [0.0, 0.0, 0.0])
+    peer.pubs["odom"].publish(encode(to_ros.odometry_msg(od), "nav_msgs/msg/Odometry"))
+    assert peer.spin_until(lambda: node.input.poses.newest_ns == 10**9, 5.0)
+    np.testing.assert_allclose(node.input.poses.mount, [0.2, -0.1, 0.25], atol=1e-12)
+    node.ros.destroy()
+    peer.destroy()
