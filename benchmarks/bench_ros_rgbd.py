@@ -62,7 +62,8 @@ def record(path: Path, duration: float) -> None:
 
 def load(path: Path):
     """The frames' messages ``[(colour msg, depth msg)]``, the camera info's CDR, the mount parameter, the camera."""
-    from pomona.follow.rgbd.replay import camera_from_recording, mount_from_optical, rgbd_topics
+    from pomona.follow.rgbd.camera import mount_from_optical
+    from pomona.follow.rgbd.replay import camera_from_recording, rgbd_topics
     from pomona.geometry import se3_matrix
     from pomona.io.reader import open_recording
     from pomona.ros.wire import encode

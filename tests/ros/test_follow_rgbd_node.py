@@ -35,7 +35,7 @@ def rgbd_bag(tmp_path_factory) -> Path:
 
 def _recorded(bag: Path):
     """``(stamp, topic, CDR bytes)`` of the camera topics in log order, the camera info's bytes, the mount parameter."""
-    from pomona.follow.rgbd.replay import mount_from_optical
+    from pomona.follow.rgbd.camera import mount_from_optical
     from pomona.geometry import se3_matrix
     from pomona.io.reader import open_recording
     from pomona.ros.wire import encode
@@ -229,11 +229,11 @@ def test_zero_velocity_when_the_frames_stop(node_log_dir, rgbd_bag, rclpy_contex
 
 @pytest.mark.parametrize("args, match", [
     (["-p", "config.supervisor.stale_after_s:=5.0"], "did you mean config.follow.supervisor.stale_after_s"),
-    (["-p", "init_box:=[1.0, 2.0]"], "init_box must be four numbers"),
+    (["-p", "init_box:=[1.0, 2.0]"], "init_box must be four finite numbers"),
     (["-p", "camera_mount:=[0.5, 0.0]"], "camera_mount must be six finite numbers"),
     (["-p", "image_qos:=fast"], "image_qos must be sensor or reliable"),
     (["-p", "odom_topic:=odom", "-p", "fixed_frame:=odom"], "not both"),
-    (["-p", "person:=anna"], "set gallery too"),
+    (["-p", "person:=anna"], "give the gallery too"),
 ])
 def test_bad_parameters_are_refused_at_start(rclpy_context, args, match):
     """A misspelt config.* parameter (rclpy would ignore it silently), malformed boxes and mounts, an unknown QoS,

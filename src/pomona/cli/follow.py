@@ -229,21 +229,10 @@ def _rgbd_setup(rgbd_config, rgbd_overrides, gallery, person):
     """The RgbdFollowConfig and the follower's gallery arguments of the camera path's options."""
     from pomona.config import load_config
     from pomona.follow.rgbd.config import RgbdFollowConfig
-    from pomona.follow.rgbd.factory import make_embedder
-    from pomona.follow.rgbd.gallery import Gallery
+    from pomona.follow.rgbd.factory import gallery_arguments
 
     rcfg = load_config(RgbdFollowConfig, rgbd_config, rgbd_overrides or [])
-    if person is not None and gallery is None:
-        raise ConfigError("--person names a worker of a --gallery: give the gallery too")
-    if gallery is None:
-        return rcfg, {}
-    if not rcfg.reid.enabled:
-        raise ConfigError("--gallery needs re-identification on (it is off: reid.enabled=false)")
-    if person is None:
-        raise ConfigError("--gallery needs --person: the gallery id of the worker to follow")
-    g = Gallery.load(gallery)
-    g.check_embedder(make_embedder(rcfg))
-    return rcfg, {"gallery": g, "target_person": person}
+    return rcfg, gallery_arguments(rcfg, gallery, person)
 
 
 @app.command()

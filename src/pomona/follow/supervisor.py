@@ -85,7 +85,7 @@ class Supervisor:
         if self._failed:
             self._good += 1
             if self._good < cfg.recover_scans:
-                self._go(received_ns, State.FAILSAFE, f"recovering ({self._good}/{cfg.recover_scans} good scans)")
+                self._go(received_ns, State.FAILSAFE, f"recovering ({self._good}/{cfg.recover_scans} good {self.input_name}s)")
                 return self.state
             self._failed = False
         if s.obstacle:

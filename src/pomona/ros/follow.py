@@ -57,6 +57,12 @@ class FollowOutputs:
         for topic, msgtype in TOPICS.items():
             self.ros.add_topic(topic, msgtype)
 
+    def _warn_if_static(self, poses) -> None:
+        """Without odometry or TF poses the robot is taken as static: say so, as a robot that drives needs one."""
+        if poses is None:
+            self.ros.log.warning("neither odom_topic nor fixed_frame is set: the robot is taken as static, so the "
+                                 "target's path is kept in a frame that moves with it — set one on a robot that drives")
+
     def on_timer(self) -> None:
         """The control tick: the command in force (zero once the input is stale, or before there is a follower)."""
         from pomona.follow.states import STOPPED
@@ -136,9 +142,7 @@ class FollowNode(FollowOutputs):
         self.follower = Follower(model, cfg, threshold=None if math.isnan(threshold) else threshold)
         self._add_outputs()
         self.input = ScanInput(ros, self.on_scan)
-        if self.input.poses is None:
-            ros.log.warning("neither odom_topic nor fixed_frame is set: the robot is taken as static, so the target's "
-                            "path is kept in a frame that moves with it — set one on a robot that drives")
+        self._warn_if_static(self.input.poses)
         ros.timer(1.0 / rate, self.on_timer, on_error=self.fail_safe)
         ros.log.info(f"following on {self.input.scan_topic} with model {model!r}; cmd_vel at {rate:g} Hz")
 

@@ -27,6 +27,7 @@ from pomona.follow.rgbd.frame import RgbdFrame
 from pomona.ros.follow import FollowOutputs, control_rate
 from pomona.ros.frames import RgbdInput
 from pomona.ros.node import PomonaNode
+from pomona.ros.params import vector_param
 
 NAME = "pomona_follow_rgbd"
 
@@ -39,10 +40,8 @@ class RgbdFollowNode(FollowOutputs):
 
         self.ros = ros = PomonaNode(NAME)
         rate = control_rate(ros)
-        box = np.asarray(ros.param("init_box", [0.0] * 4, "x, y, w, h (px) of the worker in the first frame; all "
-                                   "zero = the nearest person 1–3 m ahead"), float).reshape(-1)
-        if box.shape != (4,) or not np.isfinite(box).all():
-            raise ValueError(f"parameter init_box must be four numbers x, y, w, h, got {box.tolist()}")
+        box = vector_param(ros.param("init_box", [0.0] * 4, "x, y, w, h (px) of the worker in the first frame; all "
+                                     "zero = the nearest person 1–3 m ahead"), "init_box", "x, y, w, h", 4)
         gallery = ros.param("gallery", "", "a ReID gallery file to verify the worker against ('' = learn online)")
         person = ros.param("person", "", "the gallery id of the worker to follow")
         config_file = ros.param("config_file", config_file, "a Pomona YAML of RgbdFollowConfig ('' = none)")
@@ -59,25 +58,20 @@ class RgbdFollowNode(FollowOutputs):
         self._built = None  # built when the camera is known (its model, the detector's focal lengths)
         self._add_outputs()
         self.input = RgbdInput(ros, self.on_frame, on_camera=self.on_camera)
+        self._warn_if_static(self.input.poses)
         ros.timer(1.0 / rate, self.on_timer, on_error=self.fail_safe)
         ros.log.info(f"following on {self.input.color_topic} + {self.input.depth_topic}; cmd_vel at {rate:g} Hz; "
                      + ("lock on the given box" if self.init_box else "lock on the nearest person 1-3 m ahead"))
 
     def _gallery(self, path: str, person: str) -> dict:
-        if not path:
-            if person:
-                raise ValueError("parameter person names a worker of a gallery: set gallery too")
-            return {}
-        from pomona.follow.rgbd.factory import make_embedder
-        from pomona.follow.rgbd.gallery import Gallery
+        from pomona.errors import ConfigError
+        from pomona.follow.rgbd.factory import gallery_arguments
 
-        if not self.config.reid.enabled:
-            raise ValueError("parameter gallery needs re-identification on (config.reid.enabled is false)")
-        if not person:
-            raise ValueError("parameter gallery needs person: the gallery id of the worker to follow")
-        g = Gallery.load(path)
-        g.check_embedder(make_embedder(self.config))
-        return {"gallery": g, "target_person": person}
+        try:
+            return gallery_arguments(self.config, path, person, names=("parameter gallery", "parameter person"),
+                                     reid="config.reid.enabled")
+        except ConfigError as exc:
+            raise ValueError(str(exc)) from None
 
     def on_camera(self, camera) -> None:
         """The camera is known (first CameraInfo and the mount): build the follower now, not on the first frame."""

@@ -36,7 +36,8 @@ import numpy as np
 
 from pomona.follow.rgbd.pairing import FramePairer, depth_metres, rgb_array
 from pomona.ros.node import PomonaNode
-from pomona.ros.poses import LivePoses, PoseGate, TfMount, checked_odometry
+from pomona.ros.params import vector_param
+from pomona.ros.poses import LivePoses, PoseGate, checked_odometry, static_tf
 from pomona.ros.tf_poses import LiveTfPoses, feed_tf
 
 IMAGE = "sensor_msgs/msg/Image"
@@ -57,11 +58,8 @@ class RgbdInput:
             raise ValueError(f"parameter image_qos must be sensor or reliable, not {image_qos!r}")
         tol = float(p("pair_tolerance", 0.01, "s: a colour and a depth image this close in stamp are one frame"))
         self.pairer = FramePairer(int(round(tol * 1e9)))
-        mount = np.asarray(p("camera_mount", [0.0] * 6, "camera_link in base_frame: x, y, z (m), roll, pitch, yaw "
-                             "(deg); all zero = from /tf_static"), float).reshape(-1)
-        if mount.shape != (6,) or not np.isfinite(mount).all():
-            raise ValueError(f"parameter camera_mount must be six finite numbers x, y, z, roll, pitch, yaw, got "
-                             f"{mount.tolist()}")
+        mount = vector_param(p("camera_mount", [0.0] * 6, "camera_link in base_frame: x, y, z (m), roll, pitch, yaw "
+                               "(deg); all zero = from /tf_static"), "camera_mount", "x, y, z, roll, pitch, yaw", 6)
         self.mount = mount if mount.any() else None
         self.base_frame = p("base_frame", "base_link", "the robot frame the follower works in").lstrip("/")
         odom = p("odom_topic", "", "nav_msgs/Odometry of base_frame ('' = static robot)")
@@ -87,28 +85,13 @@ class RgbdInput:
             ros.subscribe("/tf_static", "tf2_msgs/msg/TFMessage", self._on_tf_static, "latched")
         else:
             if self.mount is None or self.poses is not None:  # the camera mount, the odometry child's mount
-                self._subscribe_tf_static(required=self.mount is None)
+                self.tf = static_tf(ros, self._on_mount_tf, without="the odometry's child frame is taken as base_frame",
+                                    required="give the camera mount with the camera_mount parameter"
+                                    if self.mount is None else "")
             if self.poses is not None:
                 ros.subscribe(odom, "nav_msgs/msg/Odometry", self._on_odom, "sensor")
         if self.poses is not None:
             ros.timer(0.05, self._expire)
-        else:
-            ros.log.warning("neither odom_topic nor fixed_frame is set: the robot is taken as static, so the target's "
-                            "path and the bystanders are tracked in a frame that moves with it — set one on a robot "
-                            "that drives")
-
-    def _subscribe_tf_static(self, required: bool) -> None:
-        """``/tf_static`` into a :class:`TfMount`; without tf2_msgs an error if the camera mount needs it."""
-        from pomona.ros.runtime import RosUnavailable
-
-        try:
-            self.tf = TfMount()
-            self.ros.subscribe("/tf_static", "tf2_msgs/msg/TFMessage", self._on_mount_tf, "latched")
-        except RosUnavailable as exc:
-            self.tf = None
-            if required:
-                raise RosUnavailable(f"{exc}; or give the camera mount with the camera_mount parameter") from None
-            self.ros.log.info("tf2_msgs is not installed: the odometry's child frame is taken as base_frame")
 
     # -- the camera model ---------------------------------------------------------------------------
     def _on_info(self, msg) -> None:
@@ -119,8 +102,7 @@ class RgbdInput:
             self._info = msg
             self._resolve_camera()
 
-    def _on_mount_tf(self, msg) -> None:
-        self.tf.add_message(msg)
+    def _on_mount_tf(self) -> None:
         self._resolve_camera()
         self._update_odom_mount(self._mount_key[0] if self._mount_key else "")
 
@@ -135,20 +117,16 @@ class RgbdInput:
     def _resolve_camera(self) -> None:
         """Build the camera model once the CameraInfo and the mount are both known."""
         from pomona.follow.rgbd.camera import CameraModel
-        from pomona.follow.rgbd.replay import mount_from_optical
-        from pomona.geometry import se3_matrix
 
         if self.camera is not None or self._info is None:
             return
         if self.mount is not None:
-            xyz, rpy = self.mount[:3], self.mount[3:]
+            self.camera = CameraModel.from_camera_info(self._info, self.mount[:3], self.mount[3:])
         else:
-            frame = str(self._info.header.frame_id).lstrip("/")
-            m = self._mount_pose(frame)
+            m = self._mount_pose(str(self._info.header.frame_id).lstrip("/"))
             if m is None:
                 return
-            xyz, rpy = mount_from_optical(se3_matrix(m.position, m.quaternion))
-        self.camera = CameraModel.from_camera_info(self._info, xyz, rpy)
+            self.camera = CameraModel.from_camera_info_posed(self._info, m.position, m.quaternion)
         c = self.camera.config
         self.ros.log.info(f"camera {c.width}×{c.height}, fx {c.fx:.1f}, mount xyz {np.round(c.xyz, 3).tolist()} "
                           f"rpy {np.round(c.rpy_deg, 2).tolist()} deg in {self.base_frame}")

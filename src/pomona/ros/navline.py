@@ -70,6 +70,7 @@ import numpy as np
 from pomona.ros.checks import ScanIntake
 from pomona.ros.navline_inputs import LeverArmFromTf, StreamIntake
 from pomona.ros.node import PomonaNode
+from pomona.ros.params import vector_param
 
 NAME = "pomona_navline"
 KB_TOPIC = "/rows/navline_kb"
@@ -83,17 +84,6 @@ def kb_text(result) -> str:
     """``stamp_ns,k,b,status`` of one frame result (seed 004 eq. 30's line ``y = k·x + b`` in O3d; exact floats)."""
     k, b = (math.nan, math.nan) if result.line is None else (float(result.line.k), float(result.line.b))
     return f"{int(result.stamp_ns)},{k!r},{b!r},{result.status}"
-
-
-def vector_param(value, name: str, what: str) -> np.ndarray:
-    """A parameter of three finite numbers (``what`` names them) as a float array, or ``ValueError`` saying so."""
-    try:
-        v = np.asarray(value, float).reshape(-1)
-    except (TypeError, ValueError):
-        v = np.zeros(0)
-    if v.shape != (3,) or not np.isfinite(v).all():
-        raise ValueError(f"parameter {name} must be three finite numbers {what}, got {value!r}")
-    return v
 
 
 class NavLineNode:

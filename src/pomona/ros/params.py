@@ -121,3 +121,19 @@ def build_config(model: type[M], *, base: BaseModel | None = None, config_file: 
             raise ConfigError(f"{source}: unknown parameter config.{key}")
         set_nested(data, key, from_parameter(value, defaults[key]))
     return validate(model, data, source=source)
+
+
+_COUNT = {3: "three", 4: "four", 6: "six"}
+
+
+def vector_param(value: Any, name: str, what: str, n: int = 3) -> Any:
+    """A parameter of ``n`` finite numbers (``what`` names them) as a float ``numpy`` array, or ``ValueError`` saying so."""
+    import numpy as np
+
+    try:
+        v = np.asarray(value, float).reshape(-1)
+    except (TypeError, ValueError):
+        v = np.zeros(0)
+    if v.shape != (n,) or not np.isfinite(v).all():
+        raise ValueError(f"parameter {name} must be {_COUNT.get(n, n)} finite numbers {what}, got {value!r}")
+    return v

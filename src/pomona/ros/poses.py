@@ -131,6 +131,31 @@ class TfMount:
             return None
 
 
+def static_tf(ros, on_message=None, *, without: str, required: str = "") -> TfMount | None:
+    """A :class:`TfMount` fed by ``/tf_static`` (transient local), calling ``on_message()`` after each message.
+
+    Without tf2_msgs (no wheel: ``pomona ros build-tf2``): None and ``without`` logged, or, when ``required`` says
+    what else would do, :class:`~pomona.ros.runtime.RosUnavailable` naming it.
+    """
+    from pomona.ros.runtime import RosUnavailable
+
+    tf = TfMount()
+
+    def handle(msg: Any) -> None:
+        tf.add_message(msg)
+        if on_message is not None:
+            on_message()
+
+    try:
+        ros.subscribe("/tf_static", "tf2_msgs/msg/TFMessage", handle, "latched")
+    except RosUnavailable as exc:
+        if required:
+            raise RosUnavailable(f"{exc}; or {required}") from None
+        ros.log.info(f"tf2_msgs is not installed (pomona ros build-tf2 builds it): {without}")
+        return None
+    return tf
+
+
 class PoseGate:
     """Scans waiting for their pose: each comes out once :class:`LivePoses` can answer as offline.
 

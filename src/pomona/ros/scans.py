@@ -33,7 +33,7 @@ import numpy as np
 
 from pomona.ros.checks import ScanIntake, invalid_fraction
 from pomona.ros.node import PomonaNode
-from pomona.ros.poses import LivePoses, PoseGate, TfMount, checked_odometry
+from pomona.ros.poses import LivePoses, PoseGate, checked_odometry, static_tf
 from pomona.ros.tf_poses import LiveTfPoses, feed_tf
 from pomona.types import LaserScan
 
@@ -75,19 +75,8 @@ class ScanInput:
             ros.timer(0.05, self._expire)
         elif self.poses is not None:
             ros.subscribe(self.odom_topic, "nav_msgs/msg/Odometry", self._on_odom, "sensor")
-            self._subscribe_tf_static()
+            self.tf = static_tf(ros, without="the base → laser mount comes from the 'mount' parameter")
             ros.timer(0.05, self._expire)
-
-    def _subscribe_tf_static(self) -> None:
-        from pomona.ros.runtime import RosUnavailable
-
-        try:
-            self.tf = TfMount()
-            self.ros.subscribe("/tf_static", "tf2_msgs/msg/TFMessage", self.tf.add_message, "latched")
-        except RosUnavailable:
-            self.tf = None
-            self.ros.log.info("tf2_msgs is not installed (no wheel on PyPI): the base → laser mount comes from "
-                              "the 'mount' parameter")
 
     def _mount(self, od_child: str, scan_frame: str) -> np.ndarray | None:
         """base → laser ``(x, y, yaw)`` as offline: none when the odometry's child is the scan frame itself."""

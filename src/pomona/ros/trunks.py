@@ -59,8 +59,9 @@ from pathlib import Path
 import numpy as np
 
 from pomona.ros.checks import ScanIntake
-from pomona.ros.navline import vector_param
 from pomona.ros.node import PomonaNode
+from pomona.ros.poses import static_tf
+from pomona.ros.params import vector_param
 from pomona.ros.trunks_buffer import POSE_TYPES, Snapshot, StreamBuffer, mount_matrix, pose_from_message, scans_in_span
 
 NAME = "pomona_trunks"
@@ -92,8 +93,9 @@ class TrunksNode:
         self.mount = mount_matrix(xyz, rpy)
         self._default_mount = xyz.tolist() == [0.0, -0.5, 1.0] and rpy.tolist() == [90.0, 0.0, -90.0]
         self.base_frame = p("base_frame", "base_link", "the vehicle frame the poses give (for the /tf_static mount)")
-        self.tf = self._tf_mount(bool(p("mount_from_tf", True, "take the lidar mount from /tf_static when it links "
-                                        "base_frame to the scans' frame (needs tf2_msgs)")))
+        self.tf = static_tf(ros, without="the lidar mount comes from mount_xyz / mount_rpy_deg") if p(
+            "mount_from_tf", True, "take the lidar mount from /tf_static when it links base_frame to the scans' frame "
+            "(needs tf2_msgs)") else None
         self.idle_s = float(p("idle_s", 2.0, "s without a scan: detect on everything buffered (<= 0: never)"))
         self.buffer = StreamBuffer(int(p("max_scans", 100_000, "scans kept (the oldest go beyond)")),
                                    int(p("max_poses", 200_000, "poses kept (the oldest go beyond)")))
@@ -115,22 +117,6 @@ class TrunksNode:
                      f"{cfg.trellis}; lidar mount " + ("from /tf_static, else " if self.tf is not None else "")
                      + f"xyz {xyz.tolist()} m, rpy {rpy.tolist()}°; "
                      f"detecting when no scan came for {self.idle_s:g} s or on trunks/detect")
-
-    def _tf_mount(self, wanted: bool):
-        """A :class:`~pomona.ros.poses.TfMount` fed by ``/tf_static``, or None (not wanted, or no tf2_msgs)."""
-        from pomona.ros.poses import TfMount
-        from pomona.ros.runtime import RosUnavailable
-
-        if not wanted:
-            return None
-        try:
-            tf = TfMount()
-            self.ros.subscribe("/tf_static", "tf2_msgs/msg/TFMessage", tf.add_message, "latched")
-        except RosUnavailable:
-            self.ros.log.info("tf2_msgs is not installed (pomona ros build-tf2 builds it): the lidar mount comes from "
-                              "mount_xyz / mount_rpy_deg")
-            return None
-        return tf
 
     def current_mount(self, scan_frame: str) -> tuple[np.ndarray, str]:
         """The 4×4 mount ``base_frame → scan_frame`` in force and where it comes from (``/tf_static`` or parameters)."""

@@ -74,20 +74,31 @@ def scan_poses(rec, path, topic: str, odom_topic: str | None, fixed_frame: str |
     import numpy as np
 
     from pomona.errors import InputError
-    from pomona.tracking.poses import odometry_poses, tf_poses
 
-    if odom_topic and fixed_frame:
-        raise InputError("give --odom-topic or --fixed-frame, not both")
     if not (odom_topic or fixed_frame):
+        frame_poses(rec, "", odom_topic, fixed_frame, lambda: np.zeros(0))  # the "not both" check
         return None, "scan frame (static sensor)"
     first = next(iter(rec.scans(topic)), None)
     if first is None:
         raise InputError("no scans", path=path, topic=topic)
-    if odom_topic:
-        poses = odometry_poses(rec, odom_topic, first.frame_id)
-    else:
-        poses = tf_poses(rec, fixed_frame, first.frame_id, np.array([s.stamp_ns for s in rec.scans(topic)]))
+    poses = frame_poses(rec, first.frame_id, odom_topic, fixed_frame,
+                        lambda: np.array([s.stamp_ns for s in rec.scans(topic)]))
     return poses, f"fixed frame {poses.fixed_frame}"
+
+
+def frame_poses(rec, frame: str, odom_topic: str | None, fixed_frame: str | None, stamps_ns):
+    """``frame``'s poses from an Odometry topic (with the child → ``frame`` mount from TF) or from TF in
+    ``fixed_frame`` at ``stamps_ns()`` (a callable: only read when needed); None when neither is given."""
+    from pomona.errors import InputError
+    from pomona.tracking.poses import odometry_poses, tf_poses
+
+    if odom_topic and fixed_frame:
+        raise InputError("give --odom-topic or --fixed-frame, not both")
+    if odom_topic:
+        return odometry_poses(rec, odom_topic, frame)
+    if fixed_frame:
+        return tf_poses(rec, fixed_frame, frame, stamps_ns())
+    return None
 
 
 def only_scan_topic(rec, path) -> str:

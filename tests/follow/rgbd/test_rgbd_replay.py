@@ -11,9 +11,8 @@ from typer.testing import CliRunner
 
 from pomona.cli.main import app
 from pomona.errors import InputError
-from pomona.follow.rgbd.camera import CameraModel
+from pomona.follow.rgbd.camera import CameraModel, mount_from_optical
 from pomona.follow.rgbd.pairing import FramePairer, depth_metres
-from pomona.follow.rgbd.replay import mount_from_optical
 from pomona.types import Image
 
 runner = CliRunner()

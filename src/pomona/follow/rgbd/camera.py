@@ -69,6 +69,19 @@ class CameraModelConfig(ConfigModel):
         return self
 
 
+def mount_from_optical(matrix: np.ndarray) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """``camera_link``'s ``xyz`` and ``rpy_deg`` in ``base_link`` from the optical frame's 4×4 pose there.
+
+    The inverse of :class:`CameraModel`'s ``R = R(rpy) · R_LINK_OPTICAL`` (REP 103 optical frame).
+    """
+    from scipy.spatial.transform import Rotation
+
+    m = np.asarray(matrix, float)
+    link = m[:3, :3] @ R_LINK_OPTICAL.T
+    yaw, pitch, roll = Rotation.from_matrix(link).as_euler("ZYX", degrees=True)
+    return tuple(float(v) for v in m[:3, 3]), (float(roll), float(pitch), float(yaw))
+
+
 def _rpy_matrix(rpy_deg) -> np.ndarray:
     from pomona.geometry import quat_from_euler, quat_to_matrix
 
@@ -132,6 +145,14 @@ class CameraModel:
             raise InputError(f"CameraInfo distortion {model!r} d = {dist.tolist()} is not zero; pomona does not "
                              "undistort: use the rectified image and its camera_info")
         return cls.from_K(k.reshape(3, 3), int(msg.width), int(msg.height), xyz, rpy_deg, name)
+
+    @classmethod
+    def from_camera_info_posed(cls, msg, position, quaternion, name: str = "camera") -> CameraModel:
+        """From a CameraInfo and its optical frame's pose in ``base_link`` (what TF holds for the info's frame)."""
+        from pomona.geometry import se3_matrix
+
+        xyz, rpy = mount_from_optical(se3_matrix(np.asarray(position, float), np.asarray(quaternion, float)))
+        return cls.from_camera_info(msg, xyz, rpy, name)
 
     # ------------------------------------------------------------------ parameters
     @property

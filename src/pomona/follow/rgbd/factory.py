@@ -20,6 +20,27 @@ class Parts:
     verifier: object | None
 
 
+def gallery_arguments(cfg: RgbdFollowConfig, gallery, person, *, names: tuple[str, str] = ("--gallery", "--person"),
+                      reid: str = "reid.enabled") -> dict:
+    """The :class:`~pomona.follow.rgbd.follower.RgbdFollower` keywords for a gallery file and the worker's id in it
+    (``{}`` without a gallery); :class:`ConfigError` naming the options ``names`` when they do not go together, and
+    when the gallery's embedder is not the configured one."""
+    from pomona.follow.rgbd.gallery import Gallery
+
+    g_name, p_name = names
+    if not gallery:
+        if person:
+            raise ConfigError(f"{p_name} names a worker of a {g_name}: give the gallery too")
+        return {}
+    if not cfg.reid.enabled:
+        raise ConfigError(f"{g_name} needs re-identification on (it is off: {reid}=false)")
+    if not person:
+        raise ConfigError(f"{g_name} needs {p_name}: the gallery id of the worker to follow")
+    g = Gallery.load(gallery)
+    g.check_embedder(make_embedder(cfg))
+    return {"gallery": g, "target_person": str(person)}
+
+
 def make_embedder(cfg: RgbdFollowConfig):
     """The embedder ``cfg.embedder`` names."""
     from pomona.follow.rgbd.embed import HueSatEmbedder, OnnxEmbedder

@@ -27,7 +27,7 @@ import numpy as np
 
 from pomona.errors import InputError
 from pomona.follow.rgbd.box import Box
-from pomona.follow.rgbd.camera import R_LINK_OPTICAL, CameraModel
+from pomona.follow.rgbd.camera import CameraModel
 from pomona.follow.rgbd.frame import RgbdFrame
 from pomona.follow.rgbd.pairing import FramePairer, depth_metres, rgb_array
 
@@ -74,27 +74,12 @@ def rgbd_topics(rec, colour: str | None = None, depth: str | None = None, info: 
     return RgbdTopics(c, d, i)
 
 
-def mount_from_optical(matrix: np.ndarray) -> tuple[tuple[float, ...], tuple[float, ...]]:
-    """``camera_link``'s ``xyz`` and ``rpy_deg`` in ``base_link`` from the optical frame's 4×4 pose there.
-
-    The inverse of :class:`CameraModel`'s ``R = R(rpy) · R_LINK_OPTICAL`` (REP 103 optical frame).
-    """
-    from scipy.spatial.transform import Rotation
-
-    m = np.asarray(matrix, float)
-    link = m[:3, :3] @ R_LINK_OPTICAL.T
-    yaw, pitch, roll = Rotation.from_matrix(link).as_euler("ZYX", degrees=True)
-    return tuple(float(v) for v in m[:3, 3]), (float(roll), float(pitch), float(yaw))
-
-
 def camera_from_recording(rec, topics: RgbdTopics, base_frame: str = "base_link",
                           mount: tuple[float, ...] | None = None) -> CameraModel:
     """The camera of ``topics.info``'s first message; its mount from TF (``base_frame`` → the info's frame) or ``mount``.
 
     ``mount`` is ``(x, y, z, roll, pitch, yaw)`` of ``camera_link`` in ``base_frame`` (m, degrees).
     """
-    from pomona.geometry import se3_matrix
-
     info = next((m.msg for m in rec.messages([topics.info])), None)
     if info is None:
         raise InputError("no CameraInfo message", path=rec.path, topic=topics.info)
@@ -108,8 +93,7 @@ def camera_from_recording(rec, topics: RgbdTopics, base_frame: str = "base_link"
     except Exception as exc:  # noqa: BLE001 — no TF, or not linked: one clear line
         raise InputError(f"TF has no camera mount {base_frame} → {frame} ({exc}); give it with --camera-mount "
                          "x,y,z,roll,pitch,yaw", path=rec.path) from None
-    xyz, rpy = mount_from_optical(se3_matrix(m.position, m.quaternion))
-    return CameraModel.from_camera_info(info, xyz, rpy)
+    return CameraModel.from_camera_info_posed(info, m.position, m.quaternion)
 
 
 def iter_rgbd_frames(rec, topics: RgbdTopics, pairer: FramePairer) -> Iterator[RgbdFrame]:
@@ -135,20 +119,6 @@ def iter_rgbd_frames(rec, topics: RgbdTopics, pairer: FramePairer) -> Iterator[R
                 warned = True
 
 
-def base_poses(rec, odom_topic: str | None, fixed_frame: str | None, stamps_ns: Callable[[], np.ndarray],
-               base_frame: str = "base_link"):
-    """``base_frame``'s poses (a :class:`~pomona.tracking.poses.PoseSeries`) from odometry or TF, or None (static)."""
-    from pomona.tracking.poses import odometry_poses, tf_poses
-
-    if odom_topic and fixed_frame:
-        raise InputError("give --odom-topic or --fixed-frame, not both")
-    if odom_topic:
-        return odometry_poses(rec, rec.resolve_topic(odom_topic), base_frame)
-    if fixed_frame:
-        return tf_poses(rec, fixed_frame, base_frame, stamps_ns())
-    return None
-
-
 def replay_rgbd_recording(path: str | Path, make_follower: Callable[[CameraModel], object], sink, *,
                           color_topic: str | None = None, depth_topic: str | None = None, info_topic: str | None = None,
                           odom_topic: str | None = None, fixed_frame: str | None = None, init_box: Box | None = None,
@@ -161,14 +131,14 @@ def replay_rgbd_recording(path: str | Path, make_follower: Callable[[CameraModel
     """
     from pomona.io.convert import header_stamp_ns
     from pomona.io.reader import open_recording
-    from pomona.tracking.run import ProgressBar
+    from pomona.tracking.run import ProgressBar, frame_poses
 
     states: dict[str, int] = {}
     n = no_pose = 0
     with open_recording(path) as rec:
         topics = rgbd_topics(rec, color_topic, depth_topic, info_topic)
         camera = camera_from_recording(rec, topics, mount=mount)
-        poses = base_poses(rec, odom_topic, fixed_frame, lambda: np.array(
+        poses = frame_poses(rec, "base_link", odom_topic, fixed_frame, lambda: np.array(
             [header_stamp_ns(m.msg.header) for m in rec.messages([topics.colour])], np.int64))
         if poses is None and rec.topics_of_type("nav_msgs/msg/Odometry"):
             import warnings
